@@ -5,7 +5,7 @@ They mirror the ``lightsq/primitives@1`` JSON format field by field.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -75,3 +75,11 @@ class Primitive:
     def params(self) -> tuple:
         """``(shape, scale, rotation, translation)`` arrays for the geometry functions."""
         return self.eps, self.a, self.R, self.t
+
+
+@dataclass(frozen=True)
+class Abstraction:
+    """A set of primitives with the frame that maps them to the input's coordinates."""
+
+    frame: Frame
+    primitives: tuple[Primitive, ...]

@@ -1,0 +1,20 @@
+"""Errors a user can act on: each names the thing and the problem in one line."""
+
+from __future__ import annotations
+
+
+class LightSQError(Exception):
+    """Base class; the CLI prints ``str(err)`` and exits non-zero, without a traceback."""
+
+
+class InputError(LightSQError):
+    """A bad input file: ``InputError(path, problem)`` reads ``"<path>: <problem>"``."""
+
+    def __init__(self, path, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+class ConfigError(LightSQError):
+    """An invalid configuration or pipeline wiring."""
