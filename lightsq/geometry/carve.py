@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .superquadric import radial_sdf as _radial_sdf
+
 
 def carve_values(sdf: np.ndarray, phi_theta: np.ndarray) -> np.ndarray:
     """Eq. (6) on matching arrays of shape SDF values and primitive radial SDF values.
@@ -37,3 +39,40 @@ def carve_values(sdf: np.ndarray, phi_theta: np.ndarray) -> np.ndarray:
 def truncate(sdf: np.ndarray, tau: float) -> np.ndarray:
     """Eq. (2): the TSDF ``clamp(sdf, -tau, tau)``."""
     return np.clip(sdf, -tau, tau)
+
+
+def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
+               index: int = -1) -> int:
+    """Carve one primitive into a grid SDF in place (Eq. 6), on its bounding box only.
+
+    Parameters
+    ----------
+    sdf : (r, r, r) float
+        Full SDF on ``grid``, modified in place.
+    params : (shape, scale, rotation, translation)
+    owner : (r, r, r) int32, optional
+        When given, every interior voxel whose value the carving changed is marked
+        ``index``: the SDF update history residual pruning reads (§3.4).
+
+    Returns
+    -------
+    int
+        Number of interior voxels the primitive covered (now exterior).
+    """
+    shape, scale, R, t = params
+    half = np.abs(np.asarray(R)) @ np.asarray(scale) + 2 * grid.voxel
+    lo, hi = grid.index_box(np.asarray(t) - half, np.asarray(t) + half)
+    if any(b <= a for a, b in zip(lo, hi)):
+        return 0
+    sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+    block = sdf[sl]
+    before = block.reshape(-1).astype(np.float64)
+    phi = _radial_sdf(grid.centers(lo, hi), shape, scale, R, t)
+    after = carve_values(before, phi)
+    if owner is not None:
+        changed = (after != before) & (before < 0)
+        own = owner[sl].reshape(-1)
+        own[changed] = index
+        owner[sl] = own.reshape(block.shape)
+    sdf[sl] = after.reshape(block.shape)
+    return int(np.count_nonzero((phi < 0) & (before < 0)))

@@ -1,0 +1,114 @@
+"""Block and regrow (§3.3.2 steps 1-2): one superquadric per convex part, then refit each
+against the whole shape carved by all the others (Eq. 7).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from . import superquadric as sq
+from .carve import carve_into
+from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
+from .grid import Grid
+
+
+def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: int = 8):
+    """SDF of one part seen as its own occupancy grid, on the part's padded index box.
+
+    The part's voxels are the interior; the signed Euclidean distance transform of that
+    occupancy (voxel centres, minus half a voxel so the zero level sits on voxel faces) is
+    intersected with the shape's own SDF (``max``), which keeps the sub-voxel accuracy of
+    the real surface where the part touches it and puts the cut faces at the part border.
+
+    Returns
+    -------
+    values : (a, b, c) float32
+    lo, hi : index box of ``values`` in the full grid
+    """
+    idx = np.nonzero(labels == label)
+    lo = np.maximum(np.min(idx, axis=1) - pad, 0)
+    hi = np.minimum(np.max(idx, axis=1) + 1 + pad, grid.resolution)
+    sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+    mask = labels[sl] == label
+    inside = ndimage.distance_transform_edt(mask)
+    outside = ndimage.distance_transform_edt(~mask)
+    occ = np.where(mask, -(inside - 0.5), outside - 0.5) * grid.voxel
+    return np.maximum(occ, sdf[sl]).astype(np.float32), tuple(lo), tuple(hi)
+
+
+def _covers(field: Field, state: SQState, min_voxels: int) -> bool:
+    pts, vals, _ = field.box(*box_of(state, field.grid.voxel))
+    cov = sq.inside(pts, *state.params()) if len(pts) else np.zeros(0, bool)
+    return int(np.count_nonzero(cov & (vals < 0))) >= min_voxels
+
+
+def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
+              min_voxels: int = 20):
+    """Fit one superquadric (K = 1) to each part on that part's own SDF.
+
+    Parts are visited largest first; a part whose fit covers fewer than ``min_voxels`` of
+    its voxels gets no primitive (the fill stage takes care of it).
+
+    Returns
+    -------
+    list of (shape, scale, rotation, translation) and the part label of each
+    """
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    order = [int(ids[i]) for i in np.lexsort((ids, -counts))]
+    canvas = np.full(grid.shape, 10.0 * grid.voxel, dtype=np.float32)
+    found, owners = [], []
+    for label in order:
+        values, lo, hi = part_sdf(labels, sdf, grid, label)
+        sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+        canvas[sl] = values
+        field = Field(canvas, grid)
+        pts = grid.centers(lo, hi)
+        flat = values.reshape(-1)
+        k = int(np.argmin(flat))
+        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel)
+        state = fit_superquadric(field, init, cfg)
+        if not _covers(field, state, min_voxels):
+            state = init if _covers(field, init, min_voxels) else None
+        if state is not None:
+            found.append(state.params())
+            owners.append(label)
+        canvas[sl] = 10.0 * grid.voxel
+    return found, owners
+
+
+def regrow(block, sdf: np.ndarray, grid: Grid, cfg: FitConfig, min_voxels: int = 20):
+    """Eq. (7): refit each block primitive against the shape carved by all the others.
+
+    Primitive ``i`` starts from its block state; the target is the SDF carved by the
+    already regrown ``0..i-1`` in their new state and the not yet regrown ``i+1..N-1`` in
+    their block state. A refit that no longer covers ``min_voxels`` interior voxels keeps
+    its block state.
+
+    Returns
+    -------
+    params : list of (shape, scale, rotation, translation)
+    regrown : list of bool, whether each primitive took its regrown state
+    carved : (r, r, r) float32, the SDF carved by all final primitives
+    owner : (r, r, r) int32, index of the primitive that carved each voxel (-1: none)
+    """
+    current = list(block)
+    regrown = [False] * len(current)
+    base = np.asarray(sdf, dtype=np.float32)
+    for i in range(len(current)):
+        target = base.copy()
+        for j, params in enumerate(current):
+            if j != i:
+                carve_into(target, grid, params)
+        field = Field(target, grid)
+        s, a, R, t = current[i]
+        state = fit_superquadric(field, SQState(np.array(s), np.log(a), np.array(R), np.array(t)), cfg)
+        if _covers(field, state, min_voxels):
+            current[i] = state.params()
+            regrown[i] = True
+    carved = base.copy()
+    owner = np.full(grid.shape, -1, np.int32)
+    for i, params in enumerate(current):
+        carve_into(carved, grid, params, owner, i)
+    return current, regrown, carved, owner
+

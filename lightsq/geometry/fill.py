@@ -1,0 +1,149 @@
+"""Carving fill (§3.2, §3.3.2 step 3): fit superquadrics component by component.
+
+The interior of the (carved) SDF is split into 26-connected components; the largest is
+visited first, initialised at its maximal inscribed sphere (the deepest voxel of the
+component in the full, carved SDF; its depth is the radius), fitted, tested, and, when
+accepted, carved out of the SDF (Eq. 6) so later primitives cannot enter it. Components
+are relabelled after every accepted fit.
+
+For every attempt the loop records the raw "SDF update history" that residual pruning
+(§3.4) classifies: the inscribed sphere, which voxels of it were untouched and which
+primitives had carved the others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from . import superquadric as sq
+from .carve import carve_into
+from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
+from .grid import Grid
+
+_STRUCT26 = np.ones((3, 3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class FillConfig:
+    """Parameters of the fill loop (lengths in voxels unless noted)."""
+
+    fit: FitConfig = field(default_factory=FitConfig)
+    max_primitives: int = 200
+    min_component_voxels: int = 30  # smaller components are left unfilled
+    min_radius: float = 1.0  # components whose inscribed radius is below are left unfilled
+    min_new_voxels: int = 20  # an accepted primitive covers at least this many new voxels
+    min_precision: float = 0.7  # share of its covered voxels that were still interior
+    max_attempts: int = 400
+
+
+@dataclass
+class Attempt:
+    """One visited component: its inscribed sphere and what happened to it."""
+
+    center: np.ndarray  # (3,) deepest voxel centre
+    radius: float  # inscribed-sphere radius (full-SDF depth)
+    component_voxels: int
+    accepted: bool
+    primitive: int  # index into the accepted list, or -1
+    sphere_untouched: float  # share of the sphere's voxels no earlier primitive carved
+    sphere_carvers: dict  # earlier primitive index -> voxels of the sphere it carved
+
+
+@dataclass
+class FillResult:
+    primitives: list  # list of (shape, scale, R, t)
+    carved: np.ndarray  # the final carved full SDF
+    owner: np.ndarray  # (r,r,r) int32, index of the primitive that last carved a voxel, -1
+    attempts: list
+
+
+def _accept(field: Field, state: SQState, cfg: FillConfig):
+    lo, hi = box_of(state, field.grid.voxel)
+    pts, vals, _ = field.box(lo, hi)
+    if len(pts) == 0:
+        return False
+    cov = sq.inside(pts, *state.params())
+    n_cov = int(np.count_nonzero(cov))
+    n_new = int(np.count_nonzero(cov & (vals < 0)))
+    return n_new >= cfg.min_new_voxels and n_new >= cfg.min_precision * max(n_cov, 1)
+
+
+def _sphere_history(owner, grid, center, radius):
+    lo, hi = grid.index_box(center - radius, center + radius)
+    pts = grid.centers(lo, hi)
+    inside = np.sum((pts - center) ** 2, axis=1) <= radius * radius
+    sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+    own = owner[sl].reshape(-1)[inside]
+    if own.size == 0:
+        return 1.0, {}
+    ids, counts = np.unique(own[own >= 0], return_counts=True)
+    return float(np.mean(own < 0)), {int(i): int(c) for i, c in zip(ids, counts)}
+
+
+def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray | None = None,
+                 start_index: int = 0) -> FillResult:
+    """Fill the interior of ``sdf`` with superquadrics, carving after each one.
+
+    Parameters
+    ----------
+    sdf : (r, r, r) float
+        Full (unclamped) SDF, negative inside; not modified.
+    grid : Grid
+    cfg : FillConfig
+    owner : (r, r, r) int32, optional
+        Who carved each voxel so far (-1: nobody), when earlier stages carved already.
+    start_index : int
+        Index given to the first primitive of this fill (after earlier stages' ones).
+    """
+    carved = np.array(sdf, dtype=np.float32, copy=True)
+    owner = np.full(grid.shape, -1, np.int32) if owner is None else np.array(owner, np.int32)
+    skip = np.zeros(grid.shape, dtype=bool)
+    field = Field(carved, grid)
+    V = grid.voxel
+    prims, attempts = [], []
+    while len(prims) < cfg.max_primitives and len(attempts) < cfg.max_attempts:
+        comp = _next_component(carved, skip, cfg, V)
+        if comp is None:
+            break
+        idx, center, radius = comp
+        untouched, carvers = _sphere_history(owner, grid, center, radius)
+        pts = grid.point_of(np.stack(idx, axis=1))
+        init = moment_init(pts, center, radius, V)
+        state = fit_superquadric(field, init, cfg.fit)
+        ok = _accept(field, state, cfg)
+        if not ok and _accept(field, init, cfg):
+            state, ok = init, True
+        attempts.append(Attempt(center, radius, len(pts), ok, len(prims) if ok else -1,
+                                untouched, carvers))
+        if ok:
+            params = state.params()
+            carve_into(carved, grid, params, owner, start_index + len(prims))
+            prims.append(params)
+        else:
+            # Skip the inscribed sphere's voxels so the loop moves on (§3.4: "skipped").
+            ball = np.sum((pts - center) ** 2, axis=1) <= (radius + V) ** 2
+            skip[tuple(i[ball] for i in idx)] = True
+    return FillResult(prims, carved, owner, attempts)
+
+
+def _next_component(carved, skip, cfg: FillConfig, V):
+    """The largest fillable component: voxel indices, deepest centre and its depth."""
+    interior = (carved < 0) & ~skip
+    labels, n = ndimage.label(interior, structure=_STRUCT26)
+    if n == 0:
+        return None
+    sizes = np.bincount(labels.ravel())[1:]
+    depth = -ndimage.minimum(carved, labels, index=np.arange(1, n + 1))
+    ok = (sizes >= cfg.min_component_voxels) & (depth >= cfg.min_radius * V)
+    if not np.any(ok):
+        return None
+    order = np.lexsort((-depth, -sizes))
+    best = next(i for i in order if ok[i])
+    idx = np.nonzero(labels == best + 1)
+    vals = carved[idx]
+    k = int(np.argmin(vals))
+    center = -1.0 + V * (np.array([i[k] for i in idx], dtype=np.float64) + 0.5)
+    return idx, center, float(-vals[k])

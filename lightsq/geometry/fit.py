@@ -1,0 +1,200 @@
+"""Fitting one superquadric to a (carved) SDF: EM weights (Eq. 5) + Levenberg-Marquardt.
+
+Each EM iteration recomputes the weights ``lambda_x`` of Eq. (5) (the relaxed form with
+the coverage prior ``w = 1/N~`` and constant ``C``), takes a few LM steps on the weighted
+TSDF residual over the active neighbourhood ``V_a(theta)`` (the voxels of the primitive's
+bounding box grown by a band), then updates ``sigma^2`` in closed form with the floor
+``tau^2`` (Appendix).
+
+Choices the paper leaves open (each a :class:`FitConfig` option):
+
+* The matching term is the unnormalised Gaussian ``exp(-r^2 / 2 sigma^2)``, which "ranges
+  between 0 and 1" as §3.2 says; ``normalized_pdf=True`` uses the normalised density.
+* A residual clamped to one voxel gives gradients only in a one-voxel band, so a fit
+  started inside a part grows about a voxel per step and stalls. The truncation used
+  *during the fit* is annealed from ``tau_start`` down to ``tau_end`` voxels (the target is
+  re-clamped from the full SDF at each level); carving and evaluation use ``tau = V``.
+* The initial guess is the second moments of the component's voxels near its deepest
+  point (not a bare inscribed sphere), see :func:`moment_init`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import superquadric as sq
+from .grid import Grid
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Parameters of the single-superquadric fit."""
+
+    w: float = 0.02  # coverage prior 1/N~ (Appendix: N~ = 50)
+    C: float = 1.0  # weight of the inside-voxel decay term
+    normalized_pdf: bool = False
+    n_iter: int = 16  # EM iterations
+    lm_steps: int = 2  # LM steps per EM iteration
+    tau_start: float = 4.0  # annealed fit truncation, in voxels
+    tau_end: float = 1.0
+    band: float = 2.0  # active region: primitive box grown by band * tau
+    min_scale: float = 0.5  # in voxels; scales below are clamped
+    max_scale: float = 2.0  # in units of the normalized cube's half-size
+
+
+@dataclass
+class SQState:
+    """Mutable fit state: shape, log-scales, rotation, translation."""
+
+    eps: np.ndarray
+    log_a: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+
+    def params(self):
+        return self.eps, np.exp(self.log_a), self.R, self.t
+
+    def copy(self) -> "SQState":
+        return SQState(self.eps.copy(), self.log_a.copy(), self.R.copy(), self.t.copy())
+
+    def stepped(self, d: np.ndarray, lo: float, hi: float) -> "SQState":
+        return SQState(
+            sq.clamp_shape(self.eps + d[0:2]),
+            np.clip(self.log_a + d[2:5], lo, hi),
+            sq.rotation_from_increment(self.R, d[5:8]),
+            self.t + d[8:11],
+        )
+
+
+def box_of(state: SQState, pad: float):
+    """World-aligned bounding box ``(lo, hi)`` of the primitive grown by ``pad``."""
+    half = np.abs(state.R) @ np.exp(state.log_a) + pad
+    return state.t - half, state.t + half
+
+
+def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: float) -> SQState:
+    """Initial superquadric from the second moments of ``points`` near ``center``.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        Centres of the component's voxels.
+    center : (3,) float
+        Its deepest voxel (centre of the maximal inscribed sphere).
+    radius : float
+        The inscribed sphere's radius (depth of ``center``).
+
+    Notes
+    -----
+    Voxels within ``2 radius + 2 voxels`` of the centre are used; a uniform box of half
+    size ``a`` has variance ``a^2/3`` along its axis, which sets the scales. Scales never
+    fall below the inscribed radius.
+    """
+    reach = 2.0 * radius + 2.0 * voxel
+    near = points[np.sum((points - center) ** 2, axis=1) <= reach * reach]
+    if len(near) < 8:
+        return SQState(np.ones(2), np.log(np.full(3, max(radius, voxel))), np.eye(3), center.copy())
+    mean = near.mean(axis=0)
+    cov = np.cov((near - mean).T) + np.eye(3) * (voxel * voxel / 12.0)
+    vals, vecs = np.linalg.eigh(cov)
+    if np.linalg.det(vecs) < 0:
+        vecs[:, 0] = -vecs[:, 0]
+    scales = np.maximum(np.sqrt(3.0 * np.maximum(vals, 0.0)), max(radius, voxel))
+    return SQState(np.ones(2), np.log(scales), vecs, mean)
+
+
+def _weights(res, target, sigma2, cfg: FitConfig):
+    """Eq. (5): ``P / ([target < 0] C (1 - w)/w + P)``; exterior voxels get weight 1."""
+    p = np.exp(-0.5 * res * res / sigma2)
+    if cfg.normalized_pdf:
+        p = p / np.sqrt(2.0 * np.pi * sigma2)
+    decay = cfg.C * (1.0 - cfg.w) / cfg.w
+    lam = np.ones_like(res)
+    ins = target < 0
+    lam[ins] = p[ins] / (decay + p[ins])
+    return lam
+
+
+class Field:
+    """The target SDF sampled on a grid, with box queries."""
+
+    def __init__(self, sdf: np.ndarray, grid: Grid):
+        self.sdf = sdf
+        self.grid = grid
+
+    def box(self, lo_point, hi_point, pad: int = 0):
+        """Voxel centres ``(n, 3)``, SDF values ``(n,)`` and the index box."""
+        lo, hi = self.grid.index_box(lo_point, hi_point, pad)
+        if any(h <= l for l, h in zip(lo, hi)):
+            return np.empty((0, 3)), np.empty(0), (lo, hi)
+        pts = self.grid.centers(lo, hi)
+        vals = self.sdf[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].reshape(-1).astype(np.float64)
+        return pts, vals, (lo, hi)
+
+
+def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
+    """Fit one superquadric to ``field`` from ``init`` (EM + LM, annealed truncation).
+
+    Returns the fitted state; the caller decides whether to accept it.
+    """
+    V = field.grid.voxel
+    lo_log, hi_log = np.log(cfg.min_scale * V), np.log(cfg.max_scale)
+    state = init.copy()
+    state.log_a = np.clip(state.log_a, lo_log, hi_log)
+    n = max(cfg.n_iter, 1)
+    for it in range(n):
+        # Geometric anneal of the fit truncation, reaching tau_end at 2/3 of the iterations.
+        frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
+        tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
+        lo, hi = box_of(state, cfg.band * tau + V)
+        pts, vals, _ = field.box(lo, hi)
+        if len(pts) < 11:
+            break
+        target = np.clip(vals, -tau, tau)
+        phi = sq.radial_sdf(pts, *state.params())
+        res = np.clip(phi, -tau, tau) - target
+        sigma2 = max(float(np.mean(res * res)), tau * tau) if it == 0 else sigma2
+        lam = _weights(res, target, sigma2, cfg)
+        mu = 1e-2
+        for _ in range(cfg.lm_steps):
+            state, mu, res = _lm_step(state, pts, target, lam, tau, mu, lo_log, hi_log)
+        # Closed-form sigma^2 with the tau^2 floor (Appendix).
+        sigma2 = max(float(np.sum(lam * res * res) / max(np.sum(lam), 1e-12)), tau * tau)
+    return state
+
+
+def _cost(state: SQState, pts, target, lam, tau):
+    phi = sq.radial_sdf(pts, *state.params())
+    res = np.clip(phi, -tau, tau) - target
+    return float(np.sum(lam * res * res)), res
+
+
+def _lm_step(state, pts, target, lam, tau, mu, lo_log, hi_log, tries: int = 4):
+    """One damped Gauss-Newton step on the clamped residual; Jacobian rows only in-band."""
+    phi = sq.radial_sdf(pts, *state.params())
+    res = np.clip(phi, -tau, tau) - target
+    cost0 = float(np.sum(lam * res * res))
+    band = np.abs(phi) < tau
+    if np.count_nonzero(band) < 11:
+        return state, mu, res
+    _, J = sq.radial_sdf_jacobian(pts[band], *state.params())
+    lw = lam[band]
+    JW = J * lw[:, None]
+    H = JW.T @ J
+    g = JW.T @ res[band]
+    diag = np.diag(H).copy()
+    diag[diag <= 0] = 1e-12
+    for _ in range(tries):
+        try:
+            d = -np.linalg.solve(H + mu * np.diag(diag), g)
+        except np.linalg.LinAlgError:
+            mu *= 10.0
+            continue
+        cand = state.stepped(d, lo_log, hi_log)
+        cost1, res1 = _cost(cand, pts, target, lam, tau)
+        if cost1 < cost0:
+            return cand, max(mu / 3.0, 1e-6), res1
+        mu *= 4.0
+    return state, mu, res

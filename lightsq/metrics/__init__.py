@@ -1,0 +1,96 @@
+"""Evaluation metrics (paper §4) and the evaluation protocol.
+
+:func:`evaluate` reports, for one input mesh and its abstraction:
+
+* ``N``: the number of primitives;
+* ``iou``: voxel IoU of the input's interior and the union of the primitives on the
+  pipeline's grid (100^3 over the normalized cube), see :mod:`lightsq.metrics.volume`;
+* ``overlap_rate``: ``Σ_x Σ_θ M_θ(x) / Σ_x [∪_θ M_θ(x)]`` on the same grid;
+* ``cd``: Chamfer distance (sum of both mean L2 nearest-neighbour distances) between
+  10,000 points sampled from the *visible* surface of the input and of the union of the
+  primitives, see :mod:`lightsq.metrics.surface`;
+* ``emd``: exact EMD (mean matched distance) on 2,000 of those points from each side.
+
+CD and EMD are measured in the *evaluation frame*: the input's bounding box centred at
+the origin with its longest side 2, ``y = (x - c) / h`` (``c`` the bbox centre, ``h`` half
+its longest side). That is independent of the pipeline's normalization, so numbers are
+comparable across methods. Primitives are tessellated in the normalized frame, mapped to
+the input's coordinates by the frame (``x = center + scale * p``) and then to the
+evaluation frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from lightsq.geometry.grid import Grid
+from lightsq.metrics.surface import (
+    chamfer_distance,
+    earth_movers_distance,
+    fibonacci_directions,
+    tessellate_all,
+    visible_hits,
+    visible_surface_points,
+)
+from lightsq.metrics.volume import coverage_counts, mask_iou, overlap_rate, union_mask, voxel_iou
+from lightsq.primitives import Frame, Primitive
+
+#: Sample sizes of the protocol.
+N_POINTS_CD = 10000
+N_POINTS_EMD = 2000
+
+__all__ = [
+    "chamfer_distance", "coverage_counts", "earth_movers_distance", "evaluate",
+    "fibonacci_directions", "mask_iou", "overlap_rate", "tessellate_all", "union_mask",
+    "visible_hits", "visible_surface_points", "voxel_iou",
+]
+
+
+def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], frame: Frame,
+             grid: Grid, seed: int = 0) -> dict:
+    """All metrics of one abstraction.
+
+    Parameters
+    ----------
+    mesh : lightsq.io.Mesh
+        The input, in its own coordinates (``vertices (n, 3)``, ``faces (m, 3)``).
+    mesh_inside : (r, r, r) bool
+        The input's interior voxels on ``grid`` (normalized frame).
+    primitives : sequence of Primitive
+        In the normalized frame.
+    frame : Frame
+        Maps the normalized frame to the input's coordinates.
+    grid : Grid
+    seed : int
+        Seeds the point subsampling.
+
+    Returns
+    -------
+    dict
+        ``{"N": int, "iou": float, "overlap_rate": float, "cd": float, "emd": float}``.
+        With no primitives, ``cd`` and ``emd`` are ``inf``.
+    """
+    primitives = list(primitives)
+    mesh_inside = np.asarray(mesh_inside, dtype=bool)
+    if mesh_inside.shape != grid.shape:
+        raise ValueError(f"mesh_inside has shape {mesh_inside.shape}, grid is {grid.shape}")
+    counts = coverage_counts(primitives, grid)
+    out = {"N": len(primitives), "iou": mask_iou(mesh_inside, counts > 0),
+           "overlap_rate": overlap_rate(counts)}
+
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    c, h = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+    pv, pf = tessellate_all(primitives)
+    if len(pf) == 0:
+        out.update(cd=float("inf"), emd=float("inf"))
+        return out
+    # Normalized p -> input x = center + scale p -> evaluation frame (x - c) / h.
+    pv = (np.asarray(frame.center) - c) / h + (float(frame.scale) / h) * pv
+    a = visible_surface_points((v - c) / h, mesh.faces, n_points=N_POINTS_CD, seed=seed)
+    b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
+    out["cd"] = chamfer_distance(a, b)
+    out["emd"] = earth_movers_distance(a, b, n=N_POINTS_EMD, seed=seed)
+    return out

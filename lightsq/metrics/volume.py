@@ -1,0 +1,117 @@
+"""Volumetric metrics on the voxel grid: voxel IoU and overlap rate (paper §4).
+
+Protocol
+--------
+Everything is evaluated at the voxel centres of the :class:`~lightsq.geometry.grid.Grid`
+over the normalized cube ``[-1, 1]^3`` (100^3 by default), in the normalized frame the
+primitives live in. A voxel is covered by primitive ``θ`` when its centre is inside,
+``f(R^T (x - t)) <= 1`` (``M_θ(x) = 1``).
+
+* **IoU**: ``|I ∩ U| / |I ∪ U|`` where ``I`` are the input's interior voxels (given, e.g.
+  the voxelize stage's ``sdf <= 0``) and ``U = ∪_θ M_θ`` is the union of the primitives.
+* **Overlap rate**: ``OR = Σ_x Σ_θ M_θ(x) / Σ_x [∪_θ M_θ(x)]``; 1 means no voxel is
+  covered twice, 2 means every covered voxel is covered by two primitives on average.
+
+Each primitive is tested only on the voxels of its own bounding box: a superquadric lies
+inside its local box ``[-a, a]^3`` (each term of ``f`` is at most ``f``), whose world
+box has half-extents ``|R| a``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from lightsq.geometry import superquadric
+from lightsq.geometry.grid import Grid
+from lightsq.primitives import Primitive
+
+
+def primitive_index_box(prim: Primitive, grid: Grid):
+    """Index box ``[lo, hi)`` of the voxels whose centres may be inside ``prim``."""
+    half = np.abs(prim.R) @ prim.a
+    return grid.index_box(prim.t - half, prim.t + half)
+
+
+def _each_inside(primitives: Iterable[Primitive], grid: Grid):
+    """Yield ``(slices, mask)`` per primitive: its sub-box and the inside mask there."""
+    for prim in primitives:
+        lo, hi = primitive_index_box(prim, grid)
+        if any(h <= l for l, h in zip(lo, hi)):
+            continue  # entirely outside the grid
+        pts = grid.centers(lo, hi)
+        mask = superquadric.inside(pts, *prim.params())
+        shape = tuple(h - l for l, h in zip(lo, hi))
+        yield tuple(slice(l, h) for l, h in zip(lo, hi)), mask.reshape(shape)
+
+
+def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
+    """How many primitives cover each voxel centre.
+
+    Parameters
+    ----------
+    primitives : iterable of Primitive
+        In the normalized frame.
+    grid : Grid
+
+    Returns
+    -------
+    counts : (r, r, r) int32
+    """
+    counts = np.zeros(grid.shape, dtype=np.int32)
+    for sl, mask in _each_inside(primitives, grid):
+        counts[sl] += mask
+    return counts
+
+
+def union_mask(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
+    """``(r, r, r)`` bool: voxel centres inside at least one primitive."""
+    union = np.zeros(grid.shape, dtype=bool)
+    for sl, mask in _each_inside(primitives, grid):
+        union[sl] |= mask
+    return union
+
+
+def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+    """IoU of two boolean volumes of the same shape; 1.0 when both are empty."""
+    union = int(np.count_nonzero(a | b))
+    if union == 0:
+        return 1.0
+    return float(np.count_nonzero(a & b) / union)
+
+
+def voxel_iou(mesh_inside: np.ndarray, primitives: Iterable[Primitive], grid: Grid) -> float:
+    """Voxel IoU of the input's interior and the union of the primitives.
+
+    Parameters
+    ----------
+    mesh_inside : (r, r, r) bool
+        Interior voxels of the input on ``grid``.
+    primitives : iterable of Primitive
+    grid : Grid
+
+    Returns
+    -------
+    float
+        In ``[0, 1]``; 1.0 when both volumes are empty.
+    """
+    mesh_inside = np.asarray(mesh_inside, dtype=bool)
+    if mesh_inside.shape != grid.shape:
+        raise ValueError(f"mesh_inside has shape {mesh_inside.shape}, grid is {grid.shape}")
+    return mask_iou(mesh_inside, union_mask(primitives, grid))
+
+
+def overlap_rate(counts: np.ndarray) -> float:
+    """Overlap rate ``Σ counts / #(counts > 0)``; 1.0 when nothing is covered.
+
+    Parameters
+    ----------
+    counts : (r, r, r) int
+        From :func:`coverage_counts`.
+    """
+    counts = np.asarray(counts)
+    covered = int(np.count_nonzero(counts))
+    if covered == 0:
+        return 1.0
+    return float(counts.sum(dtype=np.int64) / covered)

@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+
+from lightsq.geometry import superquadric as sq
+from lightsq.geometry.fill import FillConfig, carving_fill
+from lightsq.geometry.grid import Grid
+
+
+def _field(grid, prims):
+    pts = grid.centers()
+    return np.min([sq.radial_sdf(pts, *p) for p in prims], axis=0).reshape(grid.shape)
+
+
+def test_single_superquadric_is_recovered():
+    grid = Grid(48)
+    R = sq.rotation_from_increment(np.eye(3), np.array([0.0, 0.0, 0.5]))
+    truth = (np.array([0.5, 0.8]), np.array([0.55, 0.35, 0.25]), R, np.array([0.05, -0.1, 0.0]))
+    res = carving_fill(_field(grid, [truth]), grid, FillConfig())
+    eps, a, Rf, t = res.primitives[0]
+    V = grid.voxel
+    assert np.linalg.norm(t - truth[3]) < V
+    # Axes match up to order/sign: compare the sorted scales and the longest axis direction.
+    assert np.allclose(np.sort(a), np.sort(truth[1]), atol=1.5 * V)
+    long_axis = Rf[:, np.argmax(a)]
+    assert abs(long_axis @ R[:, 0]) > 0.97
+    assert sum(sq.volume(p[0], p[1]) for p in res.primitives[1:]) < 0.05 * sq.volume(*truth[:2])
+
+
+def test_two_disjoint_superquadrics_give_two_primitives():
+    grid = Grid(40)
+    a = (np.array([1.0, 1.0]), np.full(3, 0.3), np.eye(3), np.array([-0.5, 0, 0]))
+    b = (np.array([0.3, 0.3]), np.array([0.25, 0.3, 0.2]), np.eye(3), np.array([0.5, 0.1, 0]))
+    res = carving_fill(_field(grid, [a, b]), grid, FillConfig())
+    assert len(res.primitives) == 2
+    centres = sorted(p[3][0] for p in res.primitives)
+    assert centres == pytest.approx([-0.5, 0.5], abs=grid.voxel)
+
+
+def test_carving_keeps_overlap_low_and_records_history():
+    grid = Grid(40)
+    parts = [(np.array([1.0, 1.0]), np.full(3, 0.35), np.eye(3), np.array([-0.3, 0, 0])),
+             (np.array([1.0, 1.0]), np.full(3, 0.35), np.eye(3), np.array([0.3, 0, 0]))]
+    sdf = _field(grid, parts)
+    res = carving_fill(sdf, grid, FillConfig())
+    pts = grid.centers()
+    counts = np.sum([sq.inside(pts, *p) for p in res.primitives], axis=0)
+    assert counts.sum() / np.count_nonzero(counts) < 1.03
+    interior = sdf.ravel() < 0
+    assert np.count_nonzero((counts > 0) & interior) / np.count_nonzero(interior) > 0.85
+    # The history: first attempt untouched, every accepted primitive owns voxels.
+    assert res.attempts[0].sphere_untouched == 1.0
+    owned = set(np.unique(res.owner[res.owner >= 0]).tolist())
+    assert owned == set(range(len(res.primitives)))
+    assert np.array_equal(sdf, _field(grid, parts))  # the input is not modified
