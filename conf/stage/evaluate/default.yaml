@@ -1,0 +1,2 @@
+_target_: lightsq.stages.evaluate.Evaluate
+seed: ${seed}

@@ -1,0 +1,59 @@
+"""The Python API: the same configs and cache as the CLI, without a command line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from .app import JobResult, run_job
+from .io import Mesh
+
+_CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+def load_config(pipeline: str = "carve", overrides=(), **kw):
+    """Compose ``conf/config.yaml`` with ``pipeline`` and Hydra-style overrides.
+
+    Keyword overrides may spell dots as ``__``: ``stage__fill__w=0.1``.
+    """
+    items = [f"pipeline={pipeline}", *overrides]
+    items += [f"{k.replace('__', '.')}={_literal(v)}" for k, v in kw.items()]
+    with initialize_config_dir(config_dir=_CONF, version_base=None):
+        return compose(config_name="config", overrides=items)
+
+
+def _literal(v) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_literal(x) for x in v) + "]"
+    return str(v)
+
+
+def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), **kw):
+    """Abstract a mesh file (or a loaded :class:`~lightsq.io.Mesh`) into superquadrics.
+
+    Parameters
+    ----------
+    path_or_mesh : str, Path or Mesh
+    pipeline : str
+        A config in ``conf/pipeline/`` (``carve``, ``mps``, ...).
+    run_dir : path, optional
+        Where to write ``primitives.json``, ``primitives.glb`` and ``metrics.json``.
+    overrides, **kw
+        Hydra overrides, e.g. ``overrides=["stage.fill.w=0.1"]`` or ``stage__fill__w=0.1``.
+
+    Returns
+    -------
+    primitives : tuple of Primitive
+    metrics : dict
+    """
+    mesh = path_or_mesh if isinstance(path_or_mesh, Mesh) else None
+    if mesh is None:
+        kw = {**kw, "input": str(Path(path_or_mesh))}
+    cfg = load_config(pipeline, overrides, **kw)
+    job: JobResult = run_job(cfg, Path(run_dir) if run_dir else None, mesh=mesh)
+    return job.abstraction.primitives, job.metrics

@@ -1,0 +1,124 @@
+"""One abstraction job: config -> pipeline -> run folder. Shared by the CLI and the API.
+
+Hydra is not imported here: callers hand over a plain (OmegaConf) config.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import time
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+
+from .errors import ConfigError, LightSQError
+from .io import load_mesh, load_primitives, mesh_file_hash
+from .pipeline import Cache, Node, Pipeline, run
+from .primitives import Abstraction
+from .stages import keys
+
+log = logging.getLogger("lightsq")
+
+SAMPLE_MESH = Path(__file__).resolve().parent / "data" / "sample_figure.ply"
+_DEPENDENCIES = ("numpy", "scipy", "open3d", "pymeshlab", "networkx", "hydra-core", "omegaconf")
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """What one job produced: the primitives, the metrics and where they were written."""
+
+    abstraction: Abstraction
+    metrics: dict
+    run_dir: Path | None
+
+
+def input_path(cfg: DictConfig) -> Path:
+    """The configured input mesh, or the packaged sample when ``input`` is null."""
+    return SAMPLE_MESH if cfg.get("input") in (None, "") else Path(str(cfg.input)).expanduser()
+
+
+def build_pipeline(cfg: DictConfig) -> Pipeline:
+    """Instantiate every node of ``cfg.pipeline.nodes`` from ``cfg.stage.<name>``."""
+    nodes = []
+    for spec in cfg.pipeline.nodes:
+        name = str(spec.name)
+        stage_cfg = cfg.get("stage", {}).get(name)
+        if stage_cfg is None:
+            raise ConfigError(f"pipeline '{cfg.pipeline.name}': node '{name}' has no "
+                              f"config under stage.{name}")
+        try:
+            stage = instantiate(stage_cfg, _convert_="all")
+        except Exception as err:  # Hydra wraps the real cause; keep its message
+            raise ConfigError(f"stage.{name}: cannot instantiate: {err}") from err
+        nodes.append(Node(name, stage,
+                          inputs=dict(spec.get("inputs") or {}),
+                          outputs=dict(spec.get("outputs") or {})))
+    return Pipeline(nodes, sources=(keys.MESH.name,))
+
+
+def provenance(path: Path, cfg: DictConfig) -> dict:
+    versions = {"lightsq": _version("lightsq"), "python": platform.python_version()}
+    versions.update({d: _version(d) for d in _DEPENDENCIES})
+    return {"input": str(path), "input_sha256": mesh_file_hash(path),
+            "pipeline": str(cfg.pipeline.name), "seed": int(cfg.seed), "versions": versions}
+
+
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
+    """Run the configured pipeline on the configured input and fill ``run_dir``.
+
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``.
+    """
+    started = time.perf_counter()
+    path = input_path(cfg)
+    if mesh is None:
+        mesh, notes = load_mesh(path)
+        for note in notes:
+            log.warning("%s: %s", path, note)
+    pipeline = build_pipeline(cfg)
+    cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
+    result = run(pipeline, {keys.MESH.name: mesh}, cache=cache, passthrough=(LightSQError,))
+    files = dict(result.artifacts.get(keys.FILES.name, {}))
+    metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
+    metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}
+    metrics["cache_hits"] = [r.name for r in result.records if r.cached]
+    metrics["wall_seconds"] = round(time.perf_counter() - started, 3)
+    metrics["provenance"] = provenance(path, cfg) if mesh is not None and path.exists() else {}
+    if run_dir is not None:
+        run_dir = Path(run_dir)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for name, data in sorted(files.items()):
+            (run_dir / name).write_bytes(bytes(data))
+        (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    frame = result.artifacts[keys.FRAME.name]
+    prims = tuple(result.artifacts[keys.PRIMITIVES.name])
+    abstraction = Abstraction(frame=frame, primitives=prims)
+    if run_dir is not None and "primitives.json" in files:
+        abstraction = load_primitives(run_dir / "primitives.json")  # what users will read
+    return JobResult(abstraction, metrics, run_dir)
+
+
+def summary(job: JobResult) -> str:
+    """A short human-readable report of a job."""
+    m = job.metrics
+    lines = [f"N {m.get('N', len(job.abstraction.primitives))}   IoU {m.get('iou', float('nan')):.4f}"
+             f"   CD {m.get('cd', float('nan')):.4f}   EMD {m.get('emd', float('nan')):.4f}"
+             f"   OR {m.get('overlap_rate', float('nan')):.4f}"]
+    for name, sec in m["seconds"].items():
+        tag = " (cached)" if name in m["cache_hits"] else ""
+        lines.append(f"  {name:<12s}{sec:8.2f} s{tag}")
+    lines.append(f"  {'total':<12s}{m['wall_seconds']:8.2f} s wall")
+    if job.run_dir is not None:
+        lines.append(f"run folder: {job.run_dir}")
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""Benchmarks: dataset runs and result tables."""

@@ -1,0 +1,1 @@
+"""Stage nodes: thin adapters from pipeline artifacts to the geometry core."""

@@ -1,0 +1,91 @@
+"""fill: cover the shape with superquadrics (carving fill or the Marching-Primitives baseline)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ..geometry.fill import FillConfig, carving_fill
+from ..geometry.mps import marching_primitives
+from ..pipeline import Stage
+from ..primitives import Primitive
+from . import keys
+from .fitparams import FitParams
+from .history import FillHistory
+
+
+@dataclass(frozen=True)
+class CarvingFill(FitParams, Stage):
+    """Light-SQ's fill: relaxed weights (Eq. 5) and SDF carving (Eq. 6) after every fit.
+
+    Lengths are in voxels. ``w``/``C`` are Eq. (5)'s prior and decay constant; the fit
+    truncation is annealed from ``tau_start`` to ``tau_end`` (see ``geometry.fit``).
+    """
+
+    inputs = (keys.SDF, keys.GRID)
+    outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
+    version = 1
+
+    max_primitives: int = 200
+    min_component_voxels: int = 30
+    min_radius: float = 1.0
+    min_new_voxels: int = 20
+    min_precision: float = 0.7
+
+    def config(self) -> FillConfig:
+        return FillConfig(fit=self.fit_config(), max_primitives=self.max_primitives,
+                          min_component_voxels=self.min_component_voxels,
+                          min_radius=self.min_radius, min_new_voxels=self.min_new_voxels,
+                          min_precision=self.min_precision)
+
+    def _fill(self, sdf, grid, prior=(), owner=None):
+        # Small repeated LM solves run ~10x slower with two BLAS threads than with one.
+        with threadpool_limits(1):
+            result = carving_fill(np.asarray(sdf), grid, self.config(), owner=owner,
+                                  start_index=len(prior))
+        prims = tuple(prior) + tuple(Primitive.make(len(prior) + i, *p, stage="fill")
+                                     for i, p in enumerate(result.primitives))
+        history = FillHistory.from_attempts(result.attempts, lambda i: i)
+        return {"primitives": prims, "carved_sdf": result.carved, "owner": result.owner,
+                "fill_history": history}
+
+    def __call__(self, sdf, grid):
+        return self._fill(sdf, grid)
+
+
+@dataclass(frozen=True)
+class ResumeFill(CarvingFill):
+    """The carving fill started from earlier primitives (§3.3.2 step 3, after regrow).
+
+    ``sdf`` is bound to the SDF the earlier stages carved and ``prior_owner`` to their
+    update history; the output holds the earlier primitives first, then the fill's.
+    """
+
+    inputs = (keys.SDF, keys.GRID, keys.PRIOR_PRIMITIVES, keys.PRIOR_OWNER)
+    version = 1
+
+    def __call__(self, sdf, grid, prior_primitives, prior_owner):
+        return self._fill(sdf, grid, tuple(prior_primitives), np.asarray(prior_owner))
+
+
+@dataclass(frozen=True)
+class MarchingPrimitivesFill(Stage):
+    """The Marching-Primitives baseline (Liu et al. 2023): no carving, its own weights."""
+
+    inputs = (keys.SDF, keys.GRID)
+    outputs = (keys.PRIMITIVES,)
+    version = 1
+
+    truncation_voxels: float = 1.2
+    max_primitives: int = 200
+    seed: int = 0
+
+    def __call__(self, sdf, grid):
+        with threadpool_limits(1):
+            found = marching_primitives(np.asarray(sdf), grid,
+                                        truncation_voxels=self.truncation_voxels,
+                                        max_primitives=self.max_primitives, seed=self.seed)
+        return {"primitives": tuple(Primitive.make(i, *p, stage="fill")
+                                    for i, p in enumerate(found))}

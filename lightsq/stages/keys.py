@@ -1,0 +1,29 @@
+"""The artifacts that flow between lightsq's stages, in one place."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.grid import Grid
+from ..io.mesh import Mesh
+from ..pipeline import Key
+from ..primitives import Frame
+from .history import FillHistory, PartGraph
+
+MESH = Key("mesh", Mesh, "input mesh in its own coordinates")
+FRAME = Key("frame", Frame, "normalization: world = center + scale * p")
+GRID = Key("grid", Grid, "voxel grid over [-1, 1]^3")
+SDF = Key("sdf", np.ndarray, "full (unclamped) SDF on the grid, negative inside")
+TSDF = Key("tsdf", np.ndarray, "SDF clamped to +-tau (Eq. 2)")
+PRIMITIVES = Key("primitives", tuple, "tuple of Primitive in the normalized frame")
+CARVED_SDF = Key("carved_sdf", np.ndarray, "SDF after carving every primitive (Eq. 6)")
+OWNER = Key("owner", np.ndarray, "(r,r,r) int32: primitive that last carved each voxel, -1")
+FILL_HISTORY = Key("fill_history", FillHistory, "per fill attempt: inscribed sphere, carvers")
+FILES = Key("files", dict, "output file name -> bytes")
+METRICS = Key("metrics", dict, "evaluation metrics")
+PLANES = Key("planes", tuple, "candidate cutting planes (slices.Plane), best first")
+PARTS = Key("parts", np.ndarray, "(r,r,r) int32 part label per voxel, -1 outside")
+PART_GRAPH = Key("part_graph", PartGraph, "adjacency of the parts with merge scores")
+BLOCK_PRIMITIVES = Key("block_primitives", tuple, "one Primitive per part (block stage)")
+PRIOR_PRIMITIVES = Key("prior_primitives", tuple, "primitives placed before the fill")
+PRIOR_OWNER = Key("prior_owner", np.ndarray, "update history of the SDF the fill starts from")

@@ -1,0 +1,40 @@
+"""voxelize: mesh -> frame, grid, full SDF and TSDF (§3.1, Eq. 1-2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import meshsdf
+from ..geometry.carve import truncate
+from ..geometry.grid import Grid
+from ..pipeline import Stage
+from ..primitives import Frame
+from . import keys
+
+
+@dataclass(frozen=True)
+class Voxelize(Stage):
+    """Normalize the mesh into [-1, 1]^3 and sample its SDF at ``resolution^3`` voxels.
+
+    The mesh is centred on its bounding box and scaled so that its longest half-extent is
+    ``1 - margin`` voxels; the TSDF truncation is ``tau = V`` (Eq. 2).
+    """
+
+    inputs = (keys.MESH,)
+    outputs = (keys.FRAME, keys.GRID, keys.SDF, keys.TSDF)
+    version = 1
+
+    resolution: int = 100
+    margin: float = 2.0
+    sign_rays: int = 3
+    seed: int = 0
+
+    def __call__(self, mesh):
+        grid = Grid(int(self.resolution))
+        center, scale = meshsdf.normalization(mesh.vertices, grid, self.margin)
+        normalized = (mesh.vertices - center) / scale
+        sdf = meshsdf.signed_distance(normalized, mesh.faces, grid, self.sign_rays, self.seed)
+        frame = Frame(tuple(float(c) for c in center), float(scale))
+        return {"frame": frame, "grid": grid, "sdf": sdf, "tsdf": truncate(sdf, grid.voxel)}
