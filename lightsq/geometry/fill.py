@@ -135,8 +135,12 @@ def _next_component(carved, skip, cfg: FillConfig, V):
     labels, n = ndimage.label(interior, structure=_STRUCT26)
     if n == 0:
         return None
-    sizes = np.bincount(labels.ravel())[1:]
-    depth = -ndimage.minimum(carved, labels, index=np.arange(1, n + 1))
+    lab = labels[interior]
+    vals = carved[interior]
+    sizes = np.bincount(lab, minlength=n + 1)[1:]
+    deepest = np.zeros(n + 1)
+    np.minimum.at(deepest, lab, vals)
+    depth = -deepest[1:]
     ok = (sizes >= cfg.min_component_voxels) & (depth >= cfg.min_radius * V)
     if not np.any(ok):
         return None

@@ -137,48 +137,57 @@ class Field:
 def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
     """Fit one superquadric to ``field`` from ``init`` (EM + LM, annealed truncation).
 
-    Returns the fitted state; the caller decides whether to accept it.
+    The active neighbourhood ``V_a(theta)`` of an EM iteration is the shell
+    ``|phi_theta| < band * tau`` inside the primitive's grown bounding box: outside it
+    both the model and the target are saturated at the same or a fixed value, so those
+    voxels add neither gradient nor change in cost while the LM steps move the surface by
+    less than the shell's half-width. Returns the fitted state; the caller decides
+    whether to accept it.
     """
     V = field.grid.voxel
     lo_log, hi_log = np.log(cfg.min_scale * V), np.log(cfg.max_scale)
     state = init.copy()
     state.log_a = np.clip(state.log_a, lo_log, hi_log)
     n = max(cfg.n_iter, 1)
+    sigma2 = None
     for it in range(n):
         # Geometric anneal of the fit truncation, reaching tau_end at 2/3 of the iterations.
         frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
-        lo, hi = box_of(state, cfg.band * tau + V)
-        pts, vals, _ = field.box(lo, hi)
+        pts, vals, _ = field.box(*box_of(state, cfg.band * tau + V))
         if len(pts) < 11:
             break
-        target = np.clip(vals, -tau, tau)
         phi = sq.radial_sdf(pts, *state.params())
+        shell = np.abs(phi) < cfg.band * tau
+        if np.count_nonzero(shell) < 11:
+            break
+        pts, phi = pts[shell], phi[shell]
+        target = np.clip(vals[shell], -tau, tau)
         res = np.clip(phi, -tau, tau) - target
-        sigma2 = max(float(np.mean(res * res)), tau * tau) if it == 0 else sigma2
+        if sigma2 is None:
+            sigma2 = max(float(np.mean(res * res)), tau * tau)
         lam = _weights(res, target, sigma2, cfg)
         mu = 1e-2
         for _ in range(cfg.lm_steps):
-            state, mu, res = _lm_step(state, pts, target, lam, tau, mu, lo_log, hi_log)
+            state, mu, phi, moved = _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log)
+            if not moved:
+                break
+        res = np.clip(phi, -tau, tau) - target
         # Closed-form sigma^2 with the tau^2 floor (Appendix).
         sigma2 = max(float(np.sum(lam * res * res) / max(np.sum(lam), 1e-12)), tau * tau)
     return state
 
 
-def _cost(state: SQState, pts, target, lam, tau):
-    phi = sq.radial_sdf(pts, *state.params())
-    res = np.clip(phi, -tau, tau) - target
-    return float(np.sum(lam * res * res)), res
+def _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log, tries: int = 4):
+    """One damped Gauss-Newton step on the clamped residual; Jacobian rows only in-band.
 
-
-def _lm_step(state, pts, target, lam, tau, mu, lo_log, hi_log, tries: int = 4):
-    """One damped Gauss-Newton step on the clamped residual; Jacobian rows only in-band."""
-    phi = sq.radial_sdf(pts, *state.params())
+    Returns the new state, the damping, the new state's ``phi`` and whether it moved.
+    """
     res = np.clip(phi, -tau, tau) - target
     cost0 = float(np.sum(lam * res * res))
     band = np.abs(phi) < tau
     if np.count_nonzero(band) < 11:
-        return state, mu, res
+        return state, mu, phi, False
     _, J = sq.radial_sdf_jacobian(pts[band], *state.params())
     lw = lam[band]
     JW = J * lw[:, None]
@@ -193,8 +202,9 @@ def _lm_step(state, pts, target, lam, tau, mu, lo_log, hi_log, tries: int = 4):
             mu *= 10.0
             continue
         cand = state.stepped(d, lo_log, hi_log)
-        cost1, res1 = _cost(cand, pts, target, lam, tau)
-        if cost1 < cost0:
-            return cand, max(mu / 3.0, 1e-6), res1
+        phi1 = sq.radial_sdf(pts, *cand.params())
+        res1 = np.clip(phi1, -tau, tau) - target
+        if float(np.sum(lam * res1 * res1)) < cost0:
+            return cand, max(mu / 3.0, 1e-6), phi1, True
         mu *= 4.0
-    return state, mu, res
+    return state, mu, phi, False

@@ -26,7 +26,7 @@ class CarvingFill(FitParams, Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 1
+    version = 2
 
     max_primitives: int = 200
     min_component_voxels: int = 30
