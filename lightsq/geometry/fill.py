@@ -22,6 +22,7 @@ from . import superquadric as sq
 from .carve import carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
+from .prune import MAIN, PruneConfig, classify, keep
 
 _STRUCT26 = np.ones((3, 3, 3), dtype=bool)
 
@@ -37,6 +38,9 @@ class FillConfig:
     min_new_voxels: int = 20  # an accepted primitive covers at least this many new voxels
     min_precision: float = 0.7  # share of its covered voxels that were still interior
     max_attempts: int = 400
+    #: Skip components inside the loop by their pruning category (the paper's exact
+    #: mode, §3.4); ``None`` fills everything and leaves pruning to a later stage.
+    prune: PruneConfig | None = None
 
 
 @dataclass
@@ -47,9 +51,11 @@ class Attempt:
     radius: float  # inscribed-sphere radius (full-SDF depth)
     component_voxels: int
     accepted: bool
-    primitive: int  # index into the accepted list, or -1
+    primitive: int  # id given to the fitted primitive (start_index + k), or -1
     sphere_untouched: float  # share of the sphere's voxels no earlier primitive carved
     sphere_carvers: dict  # earlier primitive index -> voxels of the sphere it carved
+    pruned: bool = False  # skipped by in-loop pruning (never fitted)
+    category: str = ""  # in-loop pruning's category, when it ran
 
 
 @dataclass
@@ -104,6 +110,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     field = Field(carved, grid)
     V = grid.voxel
     prims, attempts = [], []
+    main = set(range(start_index))  # earlier stages' primitives are main (§3.4)
     while len(prims) < cfg.max_primitives and len(attempts) < cfg.max_attempts:
         comp = _next_component(carved, skip, cfg, V)
         if comp is None:
@@ -111,17 +118,25 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         idx, center, radius = comp
         untouched, carvers = _sphere_history(owner, grid, center, radius)
         pts = grid.point_of(np.stack(idx, axis=1))
-        init = moment_init(pts, center, radius, V)
-        state = fit_superquadric(field, init, cfg.fit)
-        ok = _accept(field, state, cfg)
-        if not ok and _accept(field, init, cfg):
-            state, ok = init, True
-        attempts.append(Attempt(center, radius, len(pts), ok, len(prims) if ok else -1,
-                                untouched, carvers))
+        index = start_index + len(prims)
+        ok, pruned, category = False, False, ""
+        if cfg.prune is not None:
+            category = classify(untouched, carvers, main.__contains__, cfg.prune)
+            pruned = not keep(category, radius / V, cfg.prune)
+        if not pruned:
+            init = moment_init(pts, center, radius, V)
+            state = fit_superquadric(field, init, cfg.fit)
+            ok = _accept(field, state, cfg)
+            if not ok and _accept(field, init, cfg):
+                state, ok = init, True
+        attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,
+                                untouched, carvers, pruned, category))
         if ok:
             params = state.params()
-            carve_into(carved, grid, params, owner, start_index + len(prims))
+            carve_into(carved, grid, params, owner, index)
             prims.append(params)
+            if cfg.prune is not None and category == MAIN:
+                main.add(index)
         else:
             # Skip the inscribed sphere's voxels so the loop moves on (§3.4: "skipped").
             ball = np.sum((pts - center) ** 2, axis=1) <= (radius + V) ** 2

@@ -18,17 +18,17 @@ from .fitparams import FitParams
 class Block(FitParams, Stage):
     """Fit at most one superquadric (K = 1) to each part, on the part's own SDF."""
 
-    inputs = (keys.PARTS, keys.SDF, keys.GRID)
-    outputs = (keys.PRIMITIVES,)
+    inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID)
+    outputs = (keys.BLOCK_PRIMITIVES,)
     version = 1
 
     min_voxels: int = 20
 
-    def __call__(self, parts, sdf, grid):
+    def __call__(self, merged_parts, sdf, grid):
         with threadpool_limits(1):
-            found, _ = block_fit(np.asarray(parts), np.asarray(sdf), grid, self.fit_config(),
-                                 self.min_voxels)
-        return {"primitives": tuple(Primitive.make(i, *p, stage="block", category="main")
+            found, _ = block_fit(np.asarray(merged_parts), np.asarray(sdf), grid,
+                                 self.fit_config(), self.min_voxels)
+        return {"block_primitives": tuple(Primitive.make(i, *p, stage="block", category="main")
                                     for i, p in enumerate(found))}
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..geometry.fill import FillConfig, carving_fill
+from ..geometry.prune import PruneConfig
 from ..geometry.mps import marching_primitives
 from ..pipeline import Stage
 from ..primitives import Primitive
@@ -26,28 +27,38 @@ class CarvingFill(FitParams, Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 2
+    version = 3
 
     max_primitives: int = 200
     min_component_voxels: int = 30
     min_radius: float = 1.0
     min_new_voxels: int = 20
     min_precision: float = 0.7
+    #: The paper's exact pruning: skip a component inside the loop when its inscribed
+    #: sphere is below its category's threshold (shares ``prune_p``, radii ``prune_t`` in
+    #: voxels, each as main, connector, offcut). Off: the prune node filters afterwards.
+    prune_in_loop: bool = False
+    prune_p: tuple = (0.5, 0.5, 0.5)
+    prune_t: tuple = (1.0, 1.5, 2.5)
 
     def config(self) -> FillConfig:
+        prune = PruneConfig(*self.prune_p, *self.prune_t) if self.prune_in_loop else None
         return FillConfig(fit=self.fit_config(), max_primitives=self.max_primitives,
                           min_component_voxels=self.min_component_voxels,
                           min_radius=self.min_radius, min_new_voxels=self.min_new_voxels,
-                          min_precision=self.min_precision)
+                          min_precision=self.min_precision, prune=prune)
 
     def _fill(self, sdf, grid, prior=(), owner=None):
         # Small repeated LM solves run ~10x slower with two BLAS threads than with one.
         with threadpool_limits(1):
             result = carving_fill(np.asarray(sdf), grid, self.config(), owner=owner,
                                   start_index=len(prior))
-        prims = tuple(prior) + tuple(Primitive.make(len(prior) + i, *p, stage="fill")
-                                     for i, p in enumerate(result.primitives))
-        history = FillHistory.from_attempts(result.attempts, lambda i: i)
+        cats = {a.primitive: a.category for a in result.attempts if a.accepted and a.category}
+        prims = tuple(prior) + tuple(
+            Primitive.make(len(prior) + i, *p, stage="fill",
+                           category=cats.get(len(prior) + i, "main"))
+            for i, p in enumerate(result.primitives))
+        history = FillHistory.from_attempts(result.attempts)
         return {"primitives": prims, "carved_sdf": result.carved, "owner": result.owner,
                 "fill_history": history}
 

@@ -19,7 +19,9 @@ class FillHistory:
         Its radius: the full-SDF depth of the deepest voxel.
     component_voxels : (k,) int
     primitive : (k,) int
-        Id of the primitive fitted there, or -1 when the fit was rejected.
+        Id of the primitive fitted there, or -1 when the fit was rejected or pruned.
+    pruned : (k,) bool
+        Skipped by in-loop pruning (the fill's exact-paper mode), never fitted.
     untouched : (k,) float
         Share of the sphere's voxels that no earlier primitive had carved.
     carver_row, carver_id, carver_voxels : (m,) int
@@ -31,25 +33,27 @@ class FillHistory:
     radius: np.ndarray
     component_voxels: np.ndarray
     primitive: np.ndarray
+    pruned: np.ndarray
     untouched: np.ndarray
     carver_row: np.ndarray
     carver_id: np.ndarray
     carver_voxels: np.ndarray
 
     @staticmethod
-    def from_attempts(attempts, id_of_index) -> "FillHistory":
+    def from_attempts(attempts) -> "FillHistory":
+        """Pack :class:`lightsq.geometry.fill.Attempt` records into arrays."""
         rows, ids, counts = [], [], []
         for k, a in enumerate(attempts):
             for idx, c in sorted(a.sphere_carvers.items()):
                 rows.append(k)
-                ids.append(id_of_index(idx))
+                ids.append(idx)
                 counts.append(c)
         return FillHistory(
             center=np.array([a.center for a in attempts], dtype=np.float64).reshape(-1, 3),
             radius=np.array([a.radius for a in attempts], dtype=np.float64),
             component_voxels=np.array([a.component_voxels for a in attempts], dtype=np.int64),
-            primitive=np.array([id_of_index(a.primitive) if a.accepted else -1 for a in attempts],
-                               dtype=np.int64),
+            primitive=np.array([a.primitive for a in attempts], dtype=np.int64),
+            pruned=np.array([a.pruned for a in attempts], dtype=bool),
             untouched=np.array([a.sphere_untouched for a in attempts], dtype=np.float64),
             carver_row=np.array(rows, dtype=np.int64),
             carver_id=np.array(ids, dtype=np.int64),

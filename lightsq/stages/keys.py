@@ -27,3 +27,5 @@ PART_GRAPH = Key("part_graph", PartGraph, "adjacency of the parts with merge sco
 BLOCK_PRIMITIVES = Key("block_primitives", tuple, "one Primitive per part (block stage)")
 PRIOR_PRIMITIVES = Key("prior_primitives", tuple, "primitives placed before the fill")
 PRIOR_OWNER = Key("prior_owner", np.ndarray, "update history of the SDF the fill starts from")
+FILLED_PRIMITIVES = Key("filled_primitives", tuple, "primitives before pruning")
+MERGED_PARTS = Key("merged_parts", np.ndarray, "(r,r,r) int32 part labels after merging")

@@ -1,14 +1,18 @@
 _target_: lightsq.stages.fill.CarvingFill
-w: 0.02               # Eq. (5) coverage prior 1/N~ (Appendix: N~ = 50)
-C: 1.0                # Eq. (5) inside-voxel decay constant
-normalized_pdf: false # true: matching term is the normalised Gaussian density
-n_iter: 16            # EM iterations per primitive
-lm_steps: 2           # Levenberg-Marquardt steps per EM iteration
-tau_start: 4.0        # fit truncation annealed from this many voxels ...
-tau_end: 1.0          # ... down to this (carving always uses tau = V)
-band: 2.0             # active region: primitive's box grown by band * tau
+# Fit settings: the shared `fit` block of config.yaml.
+w: ${fit.w}
+C: ${fit.C}
+normalized_pdf: ${fit.normalized_pdf}
+n_iter: ${fit.n_iter}
+lm_steps: ${fit.lm_steps}
+tau_start: ${fit.tau_start}
+tau_end: ${fit.tau_end}
+band: ${fit.band}
 max_primitives: 200
 min_component_voxels: 30  # components smaller than this stay unfilled
 min_radius: 1.0       # ... and so do components thinner than this (voxels)
 min_new_voxels: 20    # an accepted primitive covers at least this many new voxels
 min_precision: 0.7    # ... and at least this share of what it covers was still interior
+prune_in_loop: false  # true: skip components by their pruning category inside the loop
+prune_p: [0.5, 0.5, 0.5]  # ... shares P_M, P_C, P_O (Appendix: 50 %)
+prune_t: [1.0, 1.5, 2.5]  # ... radius thresholds T_M, T_C, T_O in voxels

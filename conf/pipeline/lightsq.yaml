@@ -1,0 +1,31 @@
+# @package _global_
+# The full Light-SQ pipeline: structure-aware split and merge, block -> regrow -> fill,
+# residual pruning.
+defaults:
+  - /stage/voxelize: open3d
+  - /stage/slice_planes: saliency
+  - /stage/convex_split: mcts
+  - /stage/merge: adaptive
+  - /stage/block: default
+  - /stage/regrow: default
+  - /stage/fill: carving_resume
+  - /stage/prune: residual
+  - /stage/export: default
+  - /stage/evaluate: default
+
+pipeline:
+  name: lightsq
+  nodes:
+    - {name: voxelize}
+    - {name: slice_planes}
+    - {name: convex_split}
+    - {name: merge}
+    - {name: block}
+    - name: regrow
+      outputs: {primitives: regrown_primitives, carved_sdf: regrown_sdf, owner: regrown_owner}
+    - name: fill
+      inputs: {sdf: regrown_sdf, prior_primitives: regrown_primitives, prior_owner: regrown_owner}
+      outputs: {primitives: filled_primitives}
+    - {name: prune}
+    - {name: export}
+    - {name: evaluate}

@@ -1,0 +1,22 @@
+# @package _global_
+# One superquadric per merged part: block only, no regrow, no fill (Table 5, "One-per-CH").
+defaults:
+  - /stage/voxelize: open3d
+  - /stage/slice_planes: saliency
+  - /stage/convex_split: mcts
+  - /stage/merge: adaptive
+  - /stage/block: default
+  - /stage/export: default
+  - /stage/evaluate: default
+
+pipeline:
+  name: one_per_hull
+  nodes:
+    - {name: voxelize}
+    - {name: slice_planes}
+    - {name: convex_split}
+    - {name: merge}
+    - name: block
+      outputs: {block_primitives: primitives}
+    - {name: export}
+    - {name: evaluate}

@@ -1,0 +1,12 @@
+# One superquadric (K = 1) per merged part, on the part's own SDF (§3.3.2 step 1).
+_target_: lightsq.stages.blocks.Block
+min_voxels: 20  # a part whose fit covers fewer interior voxels gets no primitive
+# Fit settings: the shared `fit` block of config.yaml.
+w: ${fit.w}
+C: ${fit.C}
+normalized_pdf: ${fit.normalized_pdf}
+n_iter: ${fit.n_iter}
+lm_steps: ${fit.lm_steps}
+tau_start: ${fit.tau_start}
+tau_end: ${fit.tau_end}
+band: ${fit.band}

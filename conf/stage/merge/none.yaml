@@ -1,0 +1,2 @@
+# No merging: keep the split's parts.
+_target_: lightsq.stages.structure.NoMerge

@@ -1,0 +1,336 @@
+"""Concavity of voxel parts (the cost that drives the convex split of §3.3.1).
+
+Light-SQ builds on CoACD, whose concavity of a part ``S`` is
+``max(h(S), k R_v(S))``: a Hausdorff distance between ``S`` and its convex hull and a
+volume surrogate ``R_v = cbrt(3 |Vol(CH(S)) - Vol(S)| / (4 pi))`` with ``k = 0.3``, both
+lengths in the frame where the shape fills ``[-1, 1]^3`` (CoACD's default threshold is
+0.05 in that frame). This module computes the same two terms *digitally*, on voxel parts:
+
+* **Hull.** ``CH`` is the convex hull of the part's voxel *centres* (lattice points), and
+  volumes are counted in lattice points: ``Vol(CH) = #(CH ∩ Z^3) V^3`` and
+  ``Vol(S) = n V^3``. With this count the concavity of every digitised convex body is
+  exactly 0 (a part ``S = K ∩ Z^3`` with ``K`` convex has ``CH(S) ∩ Z^3 = S``): a full box,
+  a voxelised sphere or a tilted slab all score 0, whatever the resolution, while the
+  hull of voxel corners would charge a sphere its staircase and the continuous hull volume
+  of the centres would make a box look *larger* than its hull.
+* **Volume term** ``R_v``: ``cbrt(3 (#(CH ∩ Z^3) - n) V^3 / (4 pi))`` (a length, CoACD's form;
+  the plain ratio ``1 - n / #(CH ∩ Z^3)`` is reported too, see :func:`concavity_terms`).
+* **Hausdorff term** ``h``: the largest distance from a hull lattice point that is not a
+  part voxel to the nearest part voxel, times ``V`` (CoACD's interior Hausdorff ``h_i``;
+  it also sees a cavity that a hull-surface sample would miss).
+
+Both terms are lengths in normalized units, so small parts have small concavity: a
+sliver never looks concave enough to be cut again, unlike with a relative ratio.
+
+Speed: Qhull gets only the voxels that are extreme on their x-, y- and z-lines (every
+hull vertex is one; typically tens of points); the lattice points inside the hull are
+counted column by column from the facet planes; ``h`` is an exact distance transform of
+the part's box for small boxes, and otherwise a k-d tree query of a deficit sub-lattice
+refined at full resolution around its farthest points (:func:`_max_distance`).
+:class:`PartHull` splits the work so that a search can rank cuts by the cheap ``k R_v``
+before paying for ``h``.
+
+Degenerate parts never raise: fewer than 4 voxels, a line, or a set Qhull cannot wrap
+(coplanar lattice points off the axes) have concavity 0; a part one voxel thick along an
+axis is extruded to two layers, so a flat L-shaped plate is still seen as concave.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+_K_RV = 0.3           # CoACD's weight of the volume term
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class ConcavityTerms:
+    """The pieces of the concavity of one part (lengths in normalized units).
+
+    Attributes
+    ----------
+    n_voxels : int
+        Part voxels ``n``.
+    hull_voxels : int
+        Lattice points (voxel centres) inside the convex hull of the part's centres.
+    hausdorff : float
+        ``h``: largest distance of a hull lattice point to the part, times ``V``.
+    rv : float
+        ``R_v = cbrt(3 (hull_voxels - n) V^3 / (4 pi))``.
+    ratio : float
+        ``1 - n / hull_voxels`` (dimensionless, for reporting).
+    """
+
+    n_voxels: int
+    hull_voxels: int
+    hausdorff: float
+    rv: float
+    ratio: float
+
+    def value(self, k: float = _K_RV) -> float:
+        """Concavity ``max(h, k R_v)``."""
+        return float(max(self.hausdorff, k * self.rv))
+
+
+def crop(part) -> tuple[np.ndarray, np.ndarray]:
+    """Crop a part to its bounding box.
+
+    Parameters
+    ----------
+    part : (X, Y, Z) bool array, or (n, 3) int voxel indices
+
+    Returns
+    -------
+    lo : (3,) int
+        Index of the box's first voxel.
+    mask : (x, y, z) bool
+        The part inside its tight bounding box (empty ``(0, 0, 0)`` if the part is).
+    """
+    part = np.asarray(part)
+    if part.ndim == 3:
+        idx = np.argwhere(part.astype(bool, copy=False))
+    elif part.ndim == 2 and part.shape[1] == 3:
+        idx = part.astype(np.int64)
+    elif part.size == 0:
+        idx = np.zeros((0, 3), np.int64)
+    else:
+        raise ValueError(f"a part is a 3-D mask or (n, 3) indices, got shape {part.shape}")
+    if len(idx) == 0:
+        return np.zeros(3, np.int64), np.zeros((0, 0, 0), bool)
+    lo = idx.min(axis=0)
+    mask = np.zeros(tuple(idx.max(axis=0) - lo + 1), bool)
+    mask[tuple((idx - lo).T)] = True
+    return lo, mask
+
+
+def boundary(mask: np.ndarray) -> np.ndarray:
+    """Part voxels with a non-part 6-neighbour (outside the box counts as non-part).
+
+    Parameters
+    ----------
+    mask : (x, y, z) bool
+
+    Returns
+    -------
+    (x, y, z) bool
+    """
+    inner = np.zeros_like(mask)
+    inner[1:-1, 1:-1, 1:-1] = mask[1:-1, 1:-1, 1:-1]
+    for ax in range(3):
+        for sh in (slice(None, -2), slice(2, None)):
+            sl = [slice(1, -1)] * 3
+            sl[ax] = sh
+            inner[1:-1, 1:-1, 1:-1] &= mask[tuple(sl)]
+    return mask & ~inner
+
+
+def _extremes(mask: np.ndarray, axis: int) -> np.ndarray:
+    """Mask of the first and last part voxel on every line along ``axis``."""
+    n = mask.shape[axis]
+    has = mask.any(axis=axis)
+    first = np.argmax(mask, axis=axis)
+    last = n - 1 - np.argmax(np.flip(mask, axis=axis), axis=axis)
+    out = np.zeros(mask.shape, bool)
+    idx = np.nonzero(has)
+    for end in (first, last):
+        full = list(idx)
+        full.insert(axis, end[idx])
+        out[tuple(full)] = True
+    return out
+
+
+def _hull_candidates(mask: np.ndarray) -> np.ndarray:
+    """Voxels extreme on their x-, y- and z-lines: a superset of the hull vertices, ``(m, 3)``.
+
+    A hull vertex of a lattice set is extreme along every line through it, in particular
+    along the three axis-parallel ones.
+    """
+    ext = _extremes(mask, 2)
+    ext &= _extremes(mask, 1)
+    ext &= _extremes(mask, 0)
+    return np.argwhere(ext)
+
+
+def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
+    """Lattice points of the box inside the convex hull of the part's voxel centres.
+
+    Parameters
+    ----------
+    mask : (x, y, z) bool, cropped, at least 2 voxels along every axis
+
+    Returns
+    -------
+    (x, y, z) bool, or None if Qhull cannot build a full-dimensional hull.
+    """
+    pts = _hull_candidates(mask).astype(np.float64)
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return None
+    eq = np.unique(np.round(hull.equations, 9), axis=0)       # coplanar triangles share a plane
+    X, Y, Z = mask.shape
+    tol = 1e-6
+    lo = np.zeros((X, Y))
+    hi = np.full((X, Y), Z - 1.0)
+    xs, ys = np.arange(X, dtype=np.float64), np.arange(Y, dtype=np.float64)
+    # facet a x + b y + c z + d <= 0:  z <= or >= (-d - a x - b y) / c  (sign of c)
+    for e, bound, upper in ((eq[eq[:, 2] > _EPS], hi, True), (eq[eq[:, 2] < -_EPS], lo, False)):
+        if len(e):
+            zx = -(e[:, 0] / e[:, 2]) * xs[:, None]                    # (X, F)
+            zy = -(e[:, 1] / e[:, 2]) * ys[:, None]                    # (Y, F)
+            zf = zx[:, None, :] + zy[None, :, :] - (e[:, 3] - tol) / e[:, 2]
+            if upper:
+                np.minimum(bound, zf.min(axis=2), out=bound)
+            else:
+                np.maximum(bound, zf.max(axis=2), out=bound)
+    e = eq[np.abs(eq[:, 2]) <= _EPS]
+    if len(e):                                                         # vertical facets
+        val = e[:, 0] * xs[:, None, None] + e[:, 1] * ys[None, :, None] + e[:, 3]
+        hi[np.any(val > tol, axis=2)] = -1.0
+    lo = np.ceil(lo - 1e-7).astype(np.int64)
+    hi = np.floor(hi + 1e-7).astype(np.int64)
+    zz = np.arange(Z)
+    return (zz >= lo[..., None]) & (zz <= hi[..., None])
+
+
+def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048) -> ConcavityTerms:
+    """The volume and Hausdorff terms of a part's concavity.
+
+    Parameters
+    ----------
+    part : (X, Y, Z) bool mask, or (n, 3) int voxel indices
+    voxel : float
+        Voxel edge ``V`` in normalized units (``Grid.voxel``; 0.02 on the paper's 100^3 grid).
+    max_queries : int
+        At most this many deficit lattice points are queried for ``h``.
+
+    Returns
+    -------
+    ConcavityTerms
+    """
+    _, mask = crop(part)
+    return _terms(mask, voxel, max_queries)
+
+
+def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048) -> float:
+    """Concavity ``max(h, k R_v)`` of a voxel part (CoACD's Eq. 4, computed digitally).
+
+    Parameters
+    ----------
+    part : (X, Y, Z) bool mask, or (n, 3) int voxel indices
+    voxel : float
+        Voxel edge ``V`` in normalized units.
+    k : float
+        Weight of the volume term (CoACD: 0.3).
+    max_queries : int
+        Budget of deficit points queried for the Hausdorff term.
+
+    Returns
+    -------
+    float
+        A length in normalized units; 0 for a digitised convex body and for degenerate
+        (tiny, linear, non-axis-coplanar) parts.
+    """
+    return concavity_terms(part, voxel=voxel, max_queries=max_queries).value(k)
+
+
+class PartHull:
+    """Two-phase concavity of one cropped part: the hull count now, ``h`` on demand.
+
+    The volume term needs only the hull; the Hausdorff term (the costly distance query) is
+    computed by :meth:`terms` when first asked, so a search can rank cuts by the lower
+    bound ``k R_v`` and compute ``h`` only for the cuts it keeps.
+
+    Parameters
+    ----------
+    mask : (x, y, z) bool
+        The part, cropped to its bounding box.
+    voxel : float
+        Voxel edge in normalized units.
+    """
+
+    def __init__(self, mask: np.ndarray, voxel: float):
+        self.voxel = voxel
+        self.n = n = int(mask.sum())
+        self.n_hull, self._mask, self._deficit, self._nd_raw = n, None, None, 0
+        self._terms: ConcavityTerms | None = None
+        flat = [ax for ax in range(3) if mask.shape[ax] == 1]
+        if n < 4 or len(flat) >= 2:      # tiny, or a straight line of voxels: convex
+            return
+        scale = 1
+        if flat:                          # one voxel thick: extrude to two layers
+            mask = np.concatenate([mask, mask], axis=flat[0])
+            scale = 2
+        hull = _hull_mask(mask)
+        if hull is None:
+            return
+        hull |= mask                      # guards against round-off at hull vertices
+        deficit = hull & ~mask
+        nd_raw = int(deficit.sum())
+        self.n_hull = int(hull.sum()) // scale
+        if nd_raw:
+            self._mask, self._deficit, self._nd_raw = mask, deficit, nd_raw
+
+    @property
+    def n_deficit(self) -> int:
+        """Hull lattice points that are not part voxels."""
+        return self.n_hull - self.n
+
+    @property
+    def rv(self) -> float:
+        """``R_v = cbrt(3 (n_hull - n) V^3 / (4 pi))``."""
+        return float(np.cbrt(3.0 * self.n_deficit * self.voxel ** 3 / (4.0 * np.pi)))
+
+    def lower_bound(self, k: float = _K_RV) -> float:
+        """``k R_v``, a lower bound of the concavity that needs no distance query."""
+        return k * self.rv
+
+    def terms(self, max_queries: int = 2048) -> ConcavityTerms:
+        """All terms, computing ``h`` on first call."""
+        if self._terms is None:
+            h = 0.0
+            if self._deficit is not None:
+                h = _max_distance(self._mask, self._deficit, self._nd_raw, max_queries) * self.voxel
+            ratio = self.n_deficit / self.n_hull if self.n_hull else 0.0
+            self._terms = ConcavityTerms(self.n, self.n_hull, h, self.rv, ratio)
+            self._mask = self._deficit = None
+        return self._terms
+
+
+def _terms(mask: np.ndarray, voxel: float, max_queries: int) -> ConcavityTerms:
+    return PartHull(mask, voxel).terms(max_queries)
+
+
+def _max_distance(mask: np.ndarray, deficit: np.ndarray, nd: int, max_queries: int,
+                  refine: int = 3) -> float:
+    """Largest distance (voxels) from a deficit point to the part.
+
+    Exact (Euclidean distance transform of the box) when the box has at most
+    ``16 * max_queries`` voxels. Otherwise the deficit is queried on a sub-lattice of stride
+    ``s`` (about ``max_queries`` points) against a k-d tree of the part's boundary voxels, and
+    then at full resolution within ``s / 2 + 1`` of the ``refine`` farthest sub-lattice points; the
+    distance is 1-Lipschitz, so this finds the maximum up to the rare case of a far region
+    that the sub-lattice missed.
+    """
+    if mask.size <= 16 * max_queries:
+        return float(ndimage.distance_transform_edt(~mask)[deficit].max())
+    tree = cKDTree(np.argwhere(boundary(mask)))
+    stride = max(1, int(np.ceil((nd / max_queries) ** (1.0 / 3.0))))
+    didx = np.argwhere(deficit[::stride, ::stride, ::stride]) * stride
+    if len(didx) == 0:                          # a thin deficit missed by the sub-lattice
+        didx = np.argwhere(deficit)[:: stride ** 3]
+    dist, _ = tree.query(didx, k=1)
+    best = float(dist.max())
+    if stride > 1:
+        w = stride // 2 + 1                     # a point's nearest sub-lattice point is this close
+        for c in didx[np.argsort(-dist, kind="stable")[:refine]]:
+            lo = np.maximum(c - w, 0)
+            box = deficit[lo[0]:c[0] + w + 1, lo[1]:c[1] + w + 1, lo[2]:c[2] + w + 1]
+            near = np.argwhere(box) + lo
+            if len(near):
+                best = max(best, float(tree.query(near, k=1)[0].max()))
+    return best

@@ -1,0 +1,55 @@
+"""prune: adaptive residual pruning (§3.4) as a cheap node after the fill.
+
+The fill records the raw update history; this node only classifies and filters, so
+changing a threshold reruns prune and what follows it, nothing upstream.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from ..geometry.prune import MAIN, PruneConfig, prune_history
+from ..pipeline import Stage
+from . import keys
+
+
+@dataclass(frozen=True)
+class ResidualPrune(Stage):
+    """Classify fill primitives as main / connector / offcut and drop the small ones.
+
+    Block and regrow primitives are main. Thresholds are in voxels, shares in [0, 1].
+    ``discard=False`` classifies without dropping anything (the "w/o pruning" row).
+    Surviving primitives are renumbered ``0..N-1`` in their original order.
+
+    This post-hoc mode differs from the paper, which skips a component inside the fill
+    loop so later fits see it unfilled; that exact mode is the fill's ``prune_in_loop``.
+    """
+
+    inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID)
+    outputs = (keys.PRIMITIVES,)
+    version = 1
+
+    p_main: float = 0.5
+    p_connector: float = 0.5
+    p_offcut: float = 0.5
+    t_main: float = 1.0
+    t_connector: float = 1.5
+    t_offcut: float = 2.5
+    discard: bool = True
+
+    def __call__(self, filled_primitives, fill_history, grid):
+        cfg = PruneConfig(self.p_main, self.p_connector, self.p_offcut,
+                          self.t_main, self.t_connector, self.t_offcut)
+        fixed = {p.id for p in filled_primitives if p.stage in ("block", "regrow")}
+        categories, kept = prune_history(fill_history, fixed, grid.voxel, cfg)
+        out = []
+        for p in filled_primitives:
+            if p.id in fixed:
+                cat = MAIN
+            elif self.discard and p.id not in kept:
+                continue
+            else:
+                cat = categories.get(p.id, p.category)
+            out.append(dataclasses.replace(p, id=len(out), category=cat))
+        return {"primitives": tuple(out)}
