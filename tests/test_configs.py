@@ -25,8 +25,8 @@ def test_pipeline_composes_and_builds(pipeline):
 
 @pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: f"{p.parent.name}/{p.stem}")
 def test_every_stage_config_instantiates(path):
-    cfg = OmegaConf.load(path)
-    cfg = OmegaConf.merge({"seed": 0}, {"node": cfg}).node  # resolve ${seed}
+    top = OmegaConf.load(CONF / "config.yaml")  # what ${seed}, ${fit.*} resolve against
+    cfg = OmegaConf.merge({"seed": top.seed, "fit": top.fit}, {"node": OmegaConf.load(path)}).node
     stage = instantiate(cfg)
     assert isinstance(stage, Stage)
     # Every key of the file is a parameter of the stage (no silently ignored settings).
