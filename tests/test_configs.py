@@ -27,7 +27,7 @@ def test_pipeline_composes_and_builds(pipeline):
 def test_every_stage_config_instantiates(path):
     top = OmegaConf.load(CONF / "config.yaml")  # what ${seed}, ${fit.*} resolve against
     cfg = OmegaConf.merge({"seed": top.seed, "fit": top.fit}, {"node": OmegaConf.load(path)}).node
-    stage = instantiate(cfg)
+    stage = instantiate(cfg, _convert_="all")  # as lightsq.app.build_pipeline does
     assert isinstance(stage, Stage)
     # Every key of the file is a parameter of the stage (no silently ignored settings).
     assert set(k for k in cfg if k != "_target_") <= set(stage.params())
