@@ -62,9 +62,9 @@ def table():
 def figure():
     """A capsule figure: body, head, two arms, two legs (the packaged sample)."""
     return [part([0.8, 1.0], [0.28, 0.2, 0.42], [0, 0, 0.1]),
-            part([1.0, 1.0], [0.2, 0.2, 0.2], [0, 0, 0.75]),
-            part([0.6, 1.0], [0.08, 0.08, 0.32], [-0.42, 0, 0.12]),
-            part([0.6, 1.0], [0.08, 0.08, 0.32], [0.42, 0, 0.12]),
+            part([1.0, 1.0], [0.2, 0.2, 0.2], [0, 0, 0.68]),
+            part([0.6, 1.0], [0.08, 0.08, 0.32], [-0.34, 0, 0.12]),
+            part([0.6, 1.0], [0.08, 0.08, 0.32], [0.34, 0, 0.12]),
             part([0.6, 1.0], [0.1, 0.1, 0.36], [-0.14, 0, -0.62]),
             part([0.6, 1.0], [0.1, 0.1, 0.36], [0.14, 0, -0.62])]
 
@@ -82,5 +82,13 @@ def dumbbell():
             part([1, 1], [0.45, 0.1, 0.1], [0, 0, 0])]
 
 
+def mug():
+    """A round body with flat ends and a handle of three bars."""
+    return [part([0.1, 1.0], [0.4, 0.4, 0.5], [0, 0, 0]),
+            part([0.3, 0.3], [0.2, 0.07, 0.06], [0.55, 0, 0.32]),
+            part([0.3, 0.3], [0.06, 0.07, 0.3], [0.7, 0, 0]),
+            part([0.3, 0.3], [0.2, 0.07, 0.06], [0.55, 0, -0.32])]
+
+
 SHAPES = {"snowman": snowman, "table": table, "figure": figure, "l_bracket": l_bracket,
-          "dumbbell": dumbbell}
+          "dumbbell": dumbbell, "mug": mug}

@@ -66,7 +66,7 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
         pts = grid.centers(lo, hi)
         flat = values.reshape(-1)
         k = int(np.argmin(flat))
-        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel)
+        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel, reach=np.inf)
         state = fit_superquadric(field, init, cfg)
         if not _covers(field, state, min_voxels):
             state = init if _covers(field, init, min_voxels) else None

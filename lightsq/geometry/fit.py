@@ -74,7 +74,8 @@ def box_of(state: SQState, pad: float):
     return state.t - half, state.t + half
 
 
-def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: float) -> SQState:
+def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: float,
+                reach: float | None = None) -> SQState:
     """Initial superquadric from the second moments of ``points`` near ``center``.
 
     Parameters
@@ -85,14 +86,17 @@ def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: fl
         Its deepest voxel (centre of the maximal inscribed sphere).
     radius : float
         The inscribed sphere's radius (depth of ``center``).
+    reach : float, optional
+        Only voxels this close to the centre count; default ``2 radius + 2 voxels``, the
+        neighbourhood of a fill component's deepest point. ``inf`` uses all of them (a
+        near-convex part of the block stage).
 
     Notes
     -----
-    Voxels within ``2 radius + 2 voxels`` of the centre are used; a uniform box of half
-    size ``a`` has variance ``a^2/3`` along its axis, which sets the scales. Scales never
-    fall below the inscribed radius.
+    A uniform box of half size ``a`` has variance ``a^2/3`` along its axis, which sets
+    the scales. Scales never fall below the inscribed radius.
     """
-    reach = 2.0 * radius + 2.0 * voxel
+    reach = 2.0 * radius + 2.0 * voxel if reach is None else reach
     near = points[np.sum((points - center) ** 2, axis=1) <= reach * reach]
     if len(near) < 8:
         return SQState(np.ones(2), np.log(np.full(3, max(radius, voxel))), np.eye(3), center.copy())

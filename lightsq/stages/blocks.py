@@ -20,7 +20,7 @@ class Block(FitParams, Stage):
 
     inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID)
     outputs = (keys.BLOCK_PRIMITIVES,)
-    version = 1
+    version = 2
 
     min_voxels: int = 20
 

@@ -1,10 +1,13 @@
-"""export: the files a run folder receives (primitives.json, primitives.glb)."""
+"""export: the files a run folder receives (primitives.json, primitives.glb, parts.glb,
+primitives.usda)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from ..io import dumps_primitives, primitives_glb
+from ..io.parts import parts_glb
+from ..io.usd import primitives_usda
 from ..pipeline import Stage
 from ..primitives import Abstraction
 from . import keys
@@ -13,18 +16,24 @@ from . import keys
 @dataclass(frozen=True)
 class Export(Stage):
     """Serialize the primitives; the runner's caller writes ``files`` into the run folder,
-    so a cached export still gives every run folder all its files."""
+    so a cached export still gives every run folder all its files.
 
-    inputs = (keys.PRIMITIVES, keys.FRAME)
+    ``parts.glb`` is the input mesh (as loaded and repaired) split by owning primitive;
+    it carries geometry only, since the mesh artifact has no materials or UVs.
+    """
+
+    inputs = (keys.PRIMITIVES, keys.FRAME, keys.MESH)
     outputs = (keys.FILES,)
-    version = 1
+    version = 2
 
     n_lat: int = 24
     n_lon: int = 48
 
-    def __call__(self, primitives, frame):
+    def __call__(self, primitives, frame, mesh):
         abstraction = Abstraction(frame=frame, primitives=tuple(primitives))
         return {"files": {
             "primitives.json": dumps_primitives(abstraction).encode("utf-8"),
             "primitives.glb": primitives_glb(abstraction, n_lat=self.n_lat, n_lon=self.n_lon),
+            "parts.glb": parts_glb(mesh.vertices, mesh.faces, abstraction),
+            "primitives.usda": primitives_usda(abstraction, n_lat=self.n_lat, n_lon=self.n_lon),
         }}
