@@ -28,4 +28,5 @@ hydra:
   run:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S_%f}_${pipeline.name}
   job:
+    name: lightsq
     chdir: false

@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 from .errors import ConfigError, LightSQError
 from .io import load_mesh, load_primitives, mesh_file_hash
+from .io.mesh import SourceFile
 from .pipeline import Cache, Node, Pipeline, run
 from .primitives import Abstraction
 from .stages import keys
@@ -58,7 +59,7 @@ def build_pipeline(cfg: DictConfig) -> Pipeline:
         nodes.append(Node(name, stage,
                           inputs=dict(spec.get("inputs") or {}),
                           outputs=dict(spec.get("outputs") or {})))
-    return Pipeline(nodes, sources=(keys.MESH.name,))
+    return Pipeline(nodes, sources=(keys.MESH.name, keys.SOURCE.name))
 
 
 def provenance(path: Path, cfg: DictConfig) -> dict:
@@ -82,19 +83,22 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
     """
     started = time.perf_counter()
     path = input_path(cfg)
+    source = SourceFile()
     if mesh is None:
         mesh, notes = load_mesh(path)
         for note in notes:
             log.warning("%s: %s", path, note)
+        source = SourceFile(str(path.resolve()), mesh_file_hash(path))
     pipeline = build_pipeline(cfg)
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
-    result = run(pipeline, {keys.MESH.name: mesh}, cache=cache, passthrough=(LightSQError,))
+    result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source}, cache=cache,
+                 passthrough=(LightSQError,))
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}
     metrics["cache_hits"] = [r.name for r in result.records if r.cached]
     metrics["wall_seconds"] = round(time.perf_counter() - started, 3)
-    metrics["provenance"] = provenance(path, cfg) if mesh is not None and path.exists() else {}
+    metrics["provenance"] = provenance(path, cfg) if source.path else {}
     if run_dir is not None:
         run_dir = Path(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)

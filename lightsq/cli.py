@@ -45,7 +45,11 @@ def _explicit_run_dir(argv) -> Path | None:
 
 
 def main() -> None:
-    """Console entry point."""
+    """Console entry point; ``lightsq view RUN_DIR`` hands off to the viewer."""
+    if len(sys.argv) > 1 and sys.argv[1] == "view":
+        from .viewer.cli import main as view_main
+
+        raise SystemExit(view_main(sys.argv[2:]))
     target = _explicit_run_dir(sys.argv[1:])
     if target is not None and target.exists() and any(target.iterdir()):
         print(f"lightsq: error: {target}: run folder already exists and is not empty "

@@ -8,6 +8,12 @@ need_apt=()
 # open3d's Python module links against libusb at import time.
 ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0' || need_apt+=(libusb-1.0-0)
 ldconfig -p 2>/dev/null | grep -q 'libgomp.so.1' || need_apt+=(libgomp1)
+# open3d's offscreen renderer (preview.png, the bench's contact sheet): software Vulkan.
+ldconfig -p 2>/dev/null | grep -q 'libvulkan.so.1' || need_apt+=(libvulkan1)
+ls /usr/share/vulkan/icd.d/lvp_icd.*.json >/dev/null 2>&1 || need_apt+=(mesa-vulkan-drivers)
+# The viewer's browser tests (tests/viewer/test_browser.py): Debian's chromium, driven by
+# Playwright through executable_path, so Playwright never downloads a browser of its own.
+[ -x /usr/bin/chromium ] || need_apt+=(chromium)
 if [ ${#need_apt[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ]; then
         echo "setup: installing system packages: ${need_apt[*]}"
@@ -21,7 +27,7 @@ fi
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-if ! .venv/bin/python -m pip install -q -e '.[test]' >.venv/pip.log 2>&1; then
+if ! .venv/bin/python -m pip install -q -e '.[test,ray,slurm]' >.venv/pip.log 2>&1; then
     grep -v '^WARNING: Location' .venv/pip.log >&2
     echo "setup: pip install failed (full log: .venv/pip.log)" >&2
     exit 1

@@ -36,12 +36,14 @@ def test_sample_run_writes_a_complete_run_folder(sample_runs):
     run = tmp / "a"
     for name in ("primitives.json", "primitives.glb", "metrics.json", ".hydra/config.yaml"):
         assert (run / name).is_file(), name
-    assert list(run.glob("*.log"))
+    assert (run / "lightsq.log").is_file()
     abstraction = load_primitives(run / "primitives.json")
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["N"] == len(abstraction.primitives) > 0
     assert metrics["iou"] > 0.6 and metrics["overlap_rate"] < 1.1
-    assert set(metrics["seconds"]) == {"voxelize", "fill", "export", "evaluate"}
+    assert set(metrics["seconds"]) == {"voxelize", "slice_planes", "convex_split", "merge",
+                                       "block", "regrow", "fill", "prune", "multiscale",
+                                       "export", "evaluate"}
     assert metrics["provenance"]["input_sha256"] and metrics["provenance"]["seed"] == 0
     assert "IoU" in first.stdout and "fill" in first.stdout
 
@@ -50,7 +52,7 @@ def test_rerun_is_served_from_cache_and_identical(sample_runs):
     tmp, _, second = sample_runs
     assert second.returncode == 0, second.stderr
     metrics = json.loads((tmp / "b" / "metrics.json").read_text())
-    assert sorted(metrics["cache_hits"]) == ["evaluate", "export", "fill", "voxelize"]
+    assert set(metrics["cache_hits"]) == set(metrics["seconds"])
     for name in ("primitives.json", "primitives.glb"):
         assert (tmp / "a" / name).read_bytes() == (tmp / "b" / name).read_bytes()
     assert "(cached)" in second.stdout

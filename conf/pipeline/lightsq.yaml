@@ -1,6 +1,6 @@
 # @package _global_
 # The full Light-SQ pipeline: structure-aware split and merge, block -> regrow -> fill,
-# residual pruning.
+# residual pruning, multiscale refinement of chosen primitives.
 defaults:
   - /stage/voxelize: open3d
   - /stage/slice_planes: saliency
@@ -10,6 +10,7 @@ defaults:
   - /stage/regrow: default
   - /stage/fill: carving_resume
   - /stage/prune: residual
+  - /stage/multiscale: grid_split
   - /stage/export: default
   - /stage/evaluate: default
 
@@ -26,6 +27,8 @@ pipeline:
     - name: fill
       inputs: {sdf: regrown_sdf, prior_primitives: regrown_primitives, prior_owner: regrown_owner}
       outputs: {primitives: filled_primitives}
-    - {name: prune}
+    - name: prune
+      outputs: {primitives: pruned_primitives}
+    - {name: multiscale}
     - {name: export}
     - {name: evaluate}

@@ -37,7 +37,12 @@ class FillConfig:
     min_radius: float = 1.0  # components whose inscribed radius is below are left unfilled
     min_new_voxels: int = 20  # an accepted primitive covers at least this many new voxels
     min_precision: float = 0.7  # share of its covered voxels that were still interior
+    min_volume_ratio: float = 0.5  # covered voxel volume / analytic volume
     max_attempts: int = 400
+    #: Moments for the initial guess come from the component's voxels this close to its
+    #: deepest point (normalized units); ``None``: ``2 r + 2 V`` (a local patch of a big
+    #: component); ``inf``: the whole component (regions already near-convex).
+    init_reach: float | None = None
     #: Skip components inside the loop by their pruning category (the paper's exact
     #: mode, §3.4); ``None`` fills everything and leaves pruning to a later stage.
     prune: PruneConfig | None = None
@@ -67,6 +72,9 @@ class FillResult:
 
 
 def _accept(field: Field, state: SQState, cfg: FillConfig):
+    """A fit is kept when it covers enough still-interior voxels, mostly interior ones,
+    and its voxels account for at least ``min_volume_ratio`` of its analytic volume: a
+    sheet thinner than a voxel slips between voxel centres, so the cost never sees it."""
     lo, hi = box_of(state, field.grid.voxel)
     pts, vals, _ = field.box(lo, hi)
     if len(pts) == 0:
@@ -74,7 +82,10 @@ def _accept(field: Field, state: SQState, cfg: FillConfig):
     cov = sq.inside(pts, *state.params())
     n_cov = int(np.count_nonzero(cov))
     n_new = int(np.count_nonzero(cov & (vals < 0)))
-    return n_new >= cfg.min_new_voxels and n_new >= cfg.min_precision * max(n_cov, 1)
+    s, a, _, _ = state.params()
+    solid = n_cov * field.grid.voxel ** 3 >= cfg.min_volume_ratio * sq.volume(s, a)
+    return (n_new >= cfg.min_new_voxels and n_new >= cfg.min_precision * max(n_cov, 1)
+            and solid)
 
 
 def _sphere_history(owner, grid, center, radius):
@@ -124,7 +135,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
             category = classify(untouched, carvers, main.__contains__, cfg.prune)
             pruned = not keep(category, radius / V, cfg.prune)
         if not pruned:
-            init = moment_init(pts, center, radius, V)
+            init = moment_init(pts, center, radius, V, cfg.init_reach)
             state = fit_superquadric(field, init, cfg.fit)
             ok = _accept(field, state, cfg)
             if not ok and _accept(field, init, cfg):

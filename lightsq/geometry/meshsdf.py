@@ -27,6 +27,25 @@ def normalization(vertices: np.ndarray, grid: Grid, margin_voxels: float):
     return center, half / target
 
 
+class MeshSDF:
+    """Signed distance of a triangle mesh at arbitrary points (negative inside)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, sign_rays: int = 3,
+                 seed: int = 0):
+        o3d.utility.random.seed(int(seed))
+        self.sign_rays = int(sign_rays)
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(np.ascontiguousarray(vertices, dtype=np.float32),
+                                 np.ascontiguousarray(faces, dtype=np.uint32))
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """``(n, 3)`` points -> ``(n,)`` float32 signed distances."""
+        pts = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32))
+        dist = self.scene.compute_distance(pts).numpy()
+        occ = self.scene.compute_occupancy(pts, nsamples=self.sign_rays).numpy() > 0.5
+        return np.where(occ, -dist, dist).astype(np.float32)
+
+
 def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign_rays: int = 3,
                     seed: int = 0) -> np.ndarray:
     """Full SDF of a mesh (already in the normalized frame) at the voxel centres.
@@ -43,12 +62,4 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign_ra
     -------
     sdf : (r, r, r) float32, negative inside
     """
-    o3d.utility.random.seed(int(seed))
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(np.ascontiguousarray(vertices, dtype=np.float32),
-                        np.ascontiguousarray(faces, dtype=np.uint32))
-    pts = o3d.core.Tensor(grid.centers().astype(np.float32))
-    dist = scene.compute_distance(pts).numpy()
-    occ = scene.compute_occupancy(pts, nsamples=int(sign_rays)).numpy() > 0.5
-    sdf = np.where(occ, -dist, dist).astype(np.float32)
-    return sdf.reshape(grid.shape)
+    return MeshSDF(vertices, faces, sign_rays, seed)(grid.centers()).reshape(grid.shape)

@@ -321,3 +321,15 @@ def load_mesh(path) -> tuple[Mesh, list[str]]:
     _check_flat(path, v)
     notes += topology_warnings(len(v), f)
     return Mesh(vertices=v, faces=f), notes
+
+
+@dataclass(frozen=True)
+class SourceFile:
+    """The input file itself, for writers that read more than geometry (materials, UVs).
+
+    ``sha256`` makes the file's content part of the cache key of whatever reads it; both
+    fields are empty when the mesh did not come from a file.
+    """
+
+    path: str = ""
+    sha256: str = ""

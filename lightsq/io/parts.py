@@ -359,7 +359,7 @@ def _split(doc: dict, bufs: _Buffers, path: Path, abstraction: Abstraction) -> b
         pieces.append((attrs, tri, prim.get("material")))
     all_v = [a["POSITION"][0].astype(np.float64) for a, _, _ in pieces]
     offsets = np.cumsum([0] + [len(v) for v in all_v])
-    faces = (np.concatenate([t + o for (_, t, _), o in zip(pieces, offsets)])
+    faces = (np.concatenate([t + o for (_, t, _), o in zip(pieces, offsets[:-1], strict=True)])
              if pieces else np.zeros((0, 3), dtype=np.int64))
     vertices = np.concatenate(all_v) if pieces else np.zeros((0, 3))
     owner, phi = face_owners(vertices, faces, abstraction)

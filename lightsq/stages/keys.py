@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.grid import Grid
-from ..io.mesh import Mesh
+from ..io.mesh import Mesh, SourceFile
 from ..pipeline import Key
 from ..primitives import Frame
 from .history import FillHistory, PartGraph
 
 MESH = Key("mesh", Mesh, "input mesh in its own coordinates")
+SOURCE = Key("source", SourceFile, "the input file (path and content hash)")
 FRAME = Key("frame", Frame, "normalization: world = center + scale * p")
 GRID = Key("grid", Grid, "voxel grid over [-1, 1]^3")
 SDF = Key("sdf", np.ndarray, "full (unclamped) SDF on the grid, negative inside")
@@ -29,3 +30,4 @@ PRIOR_PRIMITIVES = Key("prior_primitives", tuple, "primitives placed before the 
 PRIOR_OWNER = Key("prior_owner", np.ndarray, "update history of the SDF the fill starts from")
 FILLED_PRIMITIVES = Key("filled_primitives", tuple, "primitives before pruning")
 MERGED_PARTS = Key("merged_parts", np.ndarray, "(r,r,r) int32 part labels after merging")
+PRUNED_PRIMITIVES = Key("pruned_primitives", tuple, "primitives after pruning")

@@ -134,6 +134,14 @@ class RunFolder:
                 "faces": st.get("faces"), "fit_error": st.get("fit_error")})
         metrics = self.metrics()
         available, reason = self.multiscale()
+        targets = []
+        if available:
+            try:
+                targets = _targets(self.config())
+            except RefineError as err:
+                available, reason = False, str(err)
+        for item in prims:
+            item["refinable"] = available and not (targets and item["stage"] == "multiscale")
         files = self.files()
         return {
             "name": self.path.name, "path": str(self.path),
@@ -161,24 +169,72 @@ def _runtime_cwd(run: RunFolder) -> Path:
     return Path.cwd()
 
 
+def target_id(primitives, targets, primitive_id: int) -> int:
+    """The id *before* multiscale of primitive ``primitive_id`` of a run refined on ``targets``.
+
+    ``stage.multiscale.targets`` names primitives before refinement (prune's output,
+    numbered from 0), and multiscale renumbers what it returns: it keeps the order of the
+    primitives it leaves alone and puts each target's pieces (stage ``multiscale``) where
+    the target was. So the j-th primitive of the run that is not such a piece is the j-th
+    id, counting from 0, that is not a target. In a run without targets ids are unchanged.
+
+    Raises
+    ------
+    RefineError
+        400 for a piece of an earlier refinement (multiscale refines only the primitives
+        it is given, not its own output).
+    """
+    targets = set(targets)
+    j = 0
+    for p in primitives:
+        if p.stage == "multiscale" and targets:
+            if p.id == primitive_id:
+                raise RefineError(400, f"primitive {primitive_id} is a piece of an earlier multiscale "
+                                       "refinement; refine the other primitives, or refine from the "
+                                       "run it was made from")
+            continue
+        if p.id == primitive_id:
+            t, seen = 0, -1
+            while True:  # the j-th non-negative integer that is not a target
+                if t not in targets:
+                    seen += 1
+                    if seen == j:
+                        return t
+                t += 1
+        j += 1
+    raise RefineError(400, f"primitive {primitive_id} does not exist in this run")
+
+
+def _targets(cfg: DictConfig) -> list[int]:
+    old = OmegaConf.select(cfg, "stage.multiscale.targets")
+    if old in (None, ""):
+        return []
+    if isinstance(old, str) or (isinstance(old, ListConfig) and "auto" in list(old)):
+        raise RefineError(409, "this run chose its multiscale targets automatically ('auto'), so its "
+                               "primitive ids cannot be traced back; refine from a run with explicit targets")
+    return [int(t) for t in old]
+
+
 def refine_config(run: RunFolder, primitive_id: int) -> DictConfig:
     """The run's config with ``primitive_id`` added to ``stage.multiscale.targets``.
 
-    Relative ``input`` and ``cache.dir`` become absolute, so the new run folder's own
-    config works from any directory.
+    ``primitive_id`` is an id of the run's ``primitives.json``; in a run that was itself
+    refined it is first traced back (:func:`target_id`), so a refinement of a refinement
+    keeps the earlier targets and adds one. Relative ``input`` and ``cache.dir`` become
+    absolute, so the new run folder's own config works from any directory.
     """
     available, reason = run.multiscale()
     if not available:
         raise RefineError(501, reason)
     cfg = run.config()
+    old = _targets(cfg)
+    target = target_id(run.abstraction().primitives, old, primitive_id)
     cwd = _runtime_cwd(run)
     for key in ("input", "cache.dir"):
         value = OmegaConf.select(cfg, key)
         if value not in (None, "") and not Path(str(value)).expanduser().is_absolute():
             OmegaConf.update(cfg, key, str(cwd / str(value)), merge=False)
-    old = OmegaConf.select(cfg, "stage.multiscale.targets")
-    targets = sorted({int(t) for t in old} | {primitive_id}) if isinstance(old, ListConfig) else [primitive_id]
-    OmegaConf.update(cfg, "stage.multiscale.targets", targets, merge=False, force_add=True)
+    OmegaConf.update(cfg, "stage.multiscale.targets", sorted(set(old) | {target}), merge=False, force_add=True)
     return cfg
 
 

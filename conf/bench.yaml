@@ -1,0 +1,52 @@
+# lightsq-bench: every (mesh x pipeline) as one job of a Hydra multirun, then a report.
+#   lightsq-bench data=../shared/data exclude=[reference/*] pipelines=[carve,mps] out=outputs/bench/all
+# Any lightsq setting applies to every job (stage.voxelize.resolution=64, cache.dir=...);
+# hydra/launcher=bench_ray or bench_slurm runs the jobs on a Ray cluster or on SLURM.
+defaults:
+  - config                          # the lightsq config: pipeline, stages, cache, seed
+  - override hydra/launcher: bench_joblib
+  - _self_
+
+# Meshes: a folder (searched recursively), a glob ('meshes/**/*.glb'), a file, or a list
+# of them. A mesh is named by its path relative to the common folder of the entries.
+data: null
+# fnmatch patterns on mesh names to leave out, e.g. [reference/*].
+exclude: []
+# Pipeline configs (conf/pipeline/<name>.yaml) to compare, or `all`.
+pipelines: all
+# The benchmark folder: results.csv, summary.md, plots/, contact_sheet.png, runs/.
+# Rerunning into the same folder replaces its results (the stage cache makes it quick).
+out: outputs/bench/${now:%Y-%m-%d_%H-%M-%S}
+
+bench:
+  # Render preview.png (input | primitives) in each job (needs a renderer; skipped with a
+  # warning where there is none) and compose contact_sheet.png from them.
+  preview: true
+  preview_size: 256
+  contact_sheet: true
+  plots: true
+  # Stop a job after this many seconds (its row says so); null: no limit.
+  timeout_s: null
+  # BLAS/OpenMP threads per job; jobs run in parallel, one per core by default.
+  threads: 1
+
+# Set per job by the sweep: the mesh's name (see `data`).
+mesh: null
+
+hydra:
+  mode: MULTIRUN
+  job:
+    name: bench
+    chdir: false
+  sweep:
+    dir: ${lightsq.abspath:${out},${hydra.runtime.cwd}}
+    subdir: runs/${hydra.runtime.choices.pipeline}/${lightsq.slug:${mesh}}
+  sweeper:
+    params:
+      # Pipeline-major order: the second pipeline on a mesh finds voxelize in the cache.
+      pipeline: ${lightsq.sweep_pipelines:${pipelines}}
+      mesh: ${lightsq.sweep_meshes:${data},${exclude}}
+  callbacks:
+    bench_report:
+      _target_: lightsq.bench.callbacks.BenchReport
+      progress_interval_s: 1.0

@@ -1,0 +1,26 @@
+# Multiscale refinement (§3.5, Eq. 8) of chosen primitives; no targets: nothing refined.
+_target_: lightsq.stages.multiscale.GridSplit
+targets: []        # ids from this run's primitives.json, or "auto" (the k worst local fits)
+k: 3               # how many primitives "auto" refines
+delta: 0.04        # dilation of the region, normalized units (2 voxels at 100^3)
+voxel_factor: 2.0  # the region is sampled from the mesh with voxels this much finer
+max_resolution: 128  # ... but at most this many cells per axis
+splits: 2          # partitions per axis ...
+split_min_ratio: 0.5  # ... along axes at least this share of the longest (0: all axes)
+sign_rays: 3
+# The region's fill keeps smaller pieces than the main fill: that detail is the point.
+min_component_voxels: 8   # in main-grid voxels (x voxel_factor^3 on the finer grid)
+min_radius: 0.5           # main-grid voxels
+min_new_voxels: 4         # main-grid voxels
+# The finer grid resolves a generated surface's roughness; with the shared w = 0.02 the
+# fit retreats inside it and covers less than the coarse primitive it replaces, so the
+# refinement weighs interior misses more (Eq. 5's prior w).
+w: 0.1
+# Other fit settings: the shared `fit` block of config.yaml.
+C: ${fit.C}
+normalized_pdf: ${fit.normalized_pdf}
+n_iter: ${fit.n_iter}
+lm_steps: ${fit.lm_steps}
+tau_start: ${fit.tau_start}
+tau_end: ${fit.tau_end}
+band: ${fit.band}

@@ -1,0 +1,69 @@
+"""Multiscale benchmark: refine the worst-fitting primitives of a run and measure.
+
+    python -m lightsq.bench.multiscale MESH [MESH ...] [--k 3]
+
+For each mesh: the ``lightsq`` pipeline without targets, then with ``targets=auto``
+(served from the cache up to prune); reports the IoU inside each refined region (at the
+region's finer resolution, from the mesh) before and after, and global CD / IoU / N.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..api import load_config
+from ..app import run_job
+from ..geometry.meshsdf import MeshSDF
+from ..geometry.multiscale import local_iou
+from ..io import load_mesh
+
+
+def measure(mesh_path: str, k: int, overrides=()) -> dict:
+    base_cfg = load_config("lightsq", [f"input={mesh_path}", *overrides])
+    base = run_job(base_cfg, None)
+    cfg = load_config("lightsq", [f"input={mesh_path}", "stage.multiscale.targets=auto",
+                                  f"stage.multiscale.k={k}", *overrides])
+    stage = __import__("hydra.utils", fromlist=["instantiate"]).instantiate(
+        cfg.stage.multiscale, _convert_="all")
+    refined = run_job(cfg, None)
+    before = base.abstraction
+    mesh, _ = load_mesh(mesh_path)
+    sdf_at = MeshSDF(before.frame.to_normalized(mesh.vertices), mesh.faces)
+    from ..geometry.grid import Grid
+    from ..pipeline import Cache  # noqa: F401  (documentation: upstream is cached)
+    import numpy as _np
+    grid = Grid(int(cfg.stage.voxelize.resolution))
+    from ..geometry.carve import truncate  # noqa: F401
+    sdf = MeshSDF(before.frame.to_normalized(mesh.vertices), mesh.faces)(grid.centers())
+    targets = stage.chosen(before.primitives, sdf.reshape(grid.shape), grid)
+    new = [p.params() for p in refined.abstraction.primitives if p.stage == "multiscale"]
+    rows = []
+    for t in targets:
+        prim = before.primitives[t].params()
+        others = [q.params() for q in before.primitives if q.id != t]
+        res = stage.resolution_for(before.primitives[t], grid)
+        rows.append((t, local_iou([prim], prim, others, sdf_at, stage.delta, res),
+                     local_iou(new, prim, others, sdf_at, stage.delta, res)))
+    return {"mesh": mesh_path, "targets": rows, "before": base.metrics,
+            "after": refined.metrics}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("meshes", nargs="+")
+    ap.add_argument("--k", type=int, default=3)
+    args = ap.parse_args(argv)
+    for m in args.meshes:
+        r = measure(m, args.k)
+        b, a = r["before"], r["after"]
+        print(f"{m}: N {b['N']} -> {a['N']}  IoU {b['iou']:.4f} -> {a['iou']:.4f}  "
+              f"CD {b['cd']:.4f} -> {a['cd']:.4f}")
+        for t, lb, la in r["targets"]:
+            print(f"   primitive {t}: local IoU {lb:.3f} -> {la:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,81 @@
+"""OmegaConf resolvers that turn ``conf/bench.yaml``'s settings into Hydra's sweep.
+
+``hydra.sweeper.params`` in ``conf/bench.yaml`` reads
+
+* ``pipeline: ${lightsq.sweep_pipelines:${pipelines}}`` -> ``carve,mps``;
+* ``mesh: ${lightsq.sweep_meshes:${data},${exclude}}`` -> ``'a.ply','b/c.glb'``, largest
+  file first so that the longest jobs start first and the sweep ends sooner;
+
+and the run folders use ``${lightsq.slug:${mesh}}`` and ``${lightsq.abspath:...}``.
+Registered on import (the Hydra task function and the callbacks import this module, so
+launcher workers have them too).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from omegaconf import ListConfig, OmegaConf
+
+from lightsq.bench.meshes import find_meshes, slug
+
+CONF = Path(__file__).resolve().parents[2] / "conf"
+
+
+def available_pipelines() -> list[str]:
+    """The pipeline configs there are: ``conf/pipeline/*.yaml``."""
+    return sorted(p.stem for p in (CONF / "pipeline").glob("*.yaml"))
+
+
+def pipeline_names(pipelines) -> list[str]:
+    """``pipelines`` (a list, one name, or ``all``) checked against the configs there are."""
+    have = available_pipelines()
+    if isinstance(pipelines, (list, tuple, ListConfig)):
+        names = [str(p) for p in pipelines]
+    else:
+        names = [s.strip() for s in str(pipelines).split(",") if s.strip()]
+    if names == ["all"]:
+        return have
+    missing = [n for n in names if n not in have]
+    if missing or not names:
+        raise ValueError(f"pipelines={names}: no config conf/pipeline/<name>.yaml for "
+                         f"{', '.join(missing) or 'an empty list'} (there are: {', '.join(have)}; "
+                         "or pipelines=all)")
+    return list(dict.fromkeys(names))
+
+
+def _quote(value: str) -> str:
+    """A Hydra override value quoted so any path character survives."""
+    return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def sweep_meshes(data, exclude=None) -> str:
+    meshes = find_meshes(_plain(data), base=os.getcwd(), exclude=_plain(exclude) or ())
+    meshes.sort(key=lambda m: (-m.path.stat().st_size, m.name))
+    return ",".join(_quote(m.name) for m in meshes)
+
+
+def sweep_pipelines(pipelines) -> str:
+    return ",".join(pipeline_names(_plain(pipelines)))
+
+
+def abspath(path, base) -> str:
+    return str(Path(base, os.path.expanduser(str(path))).resolve())
+
+
+def _plain(value):
+    return OmegaConf.to_container(value) if isinstance(value, ListConfig) else value
+
+
+def register() -> None:
+    """Register the ``lightsq.*`` resolvers (idempotent)."""
+    for name, fn in (("lightsq.sweep_meshes", sweep_meshes),
+                     ("lightsq.sweep_pipelines", sweep_pipelines),
+                     ("lightsq.slug", lambda name: slug(str(name))),
+                     ("lightsq.abspath", abspath)):
+        if not OmegaConf.has_resolver(name):
+            OmegaConf.register_new_resolver(name, fn)
+
+
+register()

@@ -1,0 +1,265 @@
+"""Preview images: the input mesh beside its primitives, rendered offscreen with Open3D.
+
+A preview is two square panels side by side, ``input | primitives``, seen by one camera
+(so the panels line up), each labelled in its top-left corner. Primitives are the same
+tessellation as the GLB (:func:`lightsq.geometry.superquadric.tessellate`), mapped to the
+input's coordinates by the frame, one colour per primitive (the GLB's hues).
+
+Open3D's offscreen renderer (Filament) needs a GPU driver or, on a CPU-only machine,
+software Vulkan (Debian: ``libvulkan1`` and ``mesa-vulkan-drivers``; a few seconds an
+image). Without one, :func:`write_preview` logs a warning and returns ``False``: a
+preview never stops a run. By default it renders in a child process, because the C++
+renderer can abort or crash its process rather than raise, and Filament allows one
+engine per process; ``isolated=False`` renders in the calling process (for callers that
+are throw-away processes already, such as the benchmark's per-job process).
+
+    python -m lightsq.io.render MESH PRIMITIVES_JSON OUT.png [SIZE [TITLE [METHOD]]]
+
+renders the preview of a finished run from the command line.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from lightsq.io.gltf import _colour as glb_colour  # same hues as primitives.glb
+from lightsq.primitives import Abstraction
+
+log = logging.getLogger("lightsq")
+
+#: Side of one square panel, pixels.
+PANEL = 320
+#: Camera direction (towards the eye) for the 3/4 view, in the input's coordinates with
+#: +y up (the glTF convention most generators follow).
+VIEW_DIR = np.array([0.9, 0.55, 1.5])
+UP = np.array([0.0, 1.0, 0.0])
+FOV_DEG = 30.0
+_INPUT_GREY = (0.72, 0.72, 0.74)
+_BACKGROUND = (1.0, 1.0, 1.0, 1.0)
+_RENDER_TIMEOUT_S = 300.0
+
+
+def _primitive_meshes(abstraction: Abstraction) -> list[tuple[np.ndarray, np.ndarray, list[float]]]:
+    """Each primitive's tessellation in the input's coordinates, with its GLB colour.
+
+    Returns
+    -------
+    list of (vertices (v, 3) float64, faces (f, 3) int64, rgba)
+    """
+    from lightsq.geometry import superquadric
+
+    out = []
+    for i, prim in enumerate(abstraction.primitives):
+        v, f = superquadric.tessellate(*prim.params())
+        out.append((abstraction.frame.to_world(v), np.asarray(f, dtype=np.int64), list(glb_colour(i))))
+    return out
+
+
+def _o3d_mesh(vertices, faces):
+    import open3d as o3d
+
+    # open3d wants writeable arrays; the pipeline's are read-only.
+    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.array(vertices, np.float64)),
+                                  o3d.utility.Vector3iVector(np.array(faces, np.int32)))
+    m.compute_vertex_normals()
+    return m
+
+
+def _material(rgba):
+    from open3d.visualization import rendering
+
+    material = rendering.MaterialRecord()
+    material.shader = "defaultLit"
+    # A colour per material, not per vertex: vertex colours make software Vulkan ~20x slower.
+    material.base_color = [float(c) for c in rgba]
+    material.base_roughness = 0.85
+    material.base_reflectance = 0.2
+    return material
+
+
+def _camera(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eye and centre that frame the bounding box ``(2, 3)`` in a panel."""
+    centre = bounds.mean(axis=0)
+    radius = max(float(np.linalg.norm(bounds[1] - bounds[0])) / 2.0, 1e-9)
+    distance = 0.9 * radius / np.sin(np.radians(FOV_DEG / 2.0))
+    return centre + distance * VIEW_DIR / np.linalg.norm(VIEW_DIR), centre
+
+
+def render_panels(mesh, abstraction: Abstraction, size: int = PANEL) -> tuple[np.ndarray, np.ndarray]:
+    """Render the input and the primitives from one camera, in this process.
+
+    Parameters
+    ----------
+    mesh : lightsq.io.Mesh
+        The input, in its own coordinates.
+    abstraction : Abstraction
+    size : int
+        Panel side in pixels.
+
+    Returns
+    -------
+    input_image, primitives_image : (size, size, 3) uint8
+
+    Raises
+    ------
+    RuntimeError
+        When no renderer can be created (e.g. no Vulkan library).
+    """
+    import open3d as o3d
+
+    renderer = o3d.visualization.rendering.OffscreenRenderer(int(size), int(size))
+    scene = renderer.scene
+    scene.set_background(list(_BACKGROUND))
+    scene.set_lighting(scene.LightingProfile.NO_SHADOWS, (-0.4, -1.0, -0.6))
+    # Filament's tone mapping greys the white background and washes out the hues.
+    scene.view.set_post_processing(False)
+    bounds = np.stack([mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)])
+    eye, centre = _camera(bounds)
+    panels = ([("input", _o3d_mesh(mesh.vertices, mesh.faces), (*_INPUT_GREY, 1.0))],
+              [(f"sq_{i}", _o3d_mesh(v, f), rgba) for i, (v, f, rgba) in enumerate(_primitive_meshes(abstraction))])
+    images = []
+    for geometries in panels:
+        scene.clear_geometry()
+        for name, geometry, rgba in geometries:
+            scene.add_geometry(name, geometry, _material(rgba))
+        renderer.setup_camera(FOV_DEG, centre, eye, UP)
+        images.append(np.asarray(renderer.render_to_image()).copy())
+    return images[0], images[1]
+
+
+def compose_preview(input_image: np.ndarray, primitives_image: np.ndarray,
+                    labels: tuple[str, str] = ("input", "primitives")):
+    """Two panels side by side, each labelled in its top-left corner (a PIL image)."""
+    from PIL import Image, ImageDraw
+
+    panels = []
+    for image, label in zip((input_image, primitives_image), labels):
+        panel = Image.fromarray(np.asarray(image, dtype=np.uint8)).convert("RGB")
+        ImageDraw.Draw(panel).text((6, 4), label, fill=(40, 40, 40))
+        panels.append(panel)
+    out = Image.new("RGB", (panels[0].width * 2, panels[0].height), "white")
+    out.paste(panels[0], (0, 0))
+    out.paste(panels[1], (panels[0].width, 0))
+    return out
+
+
+def _labels(mesh, abstraction: Abstraction, title: str | None, method: str | None) -> tuple[str, str]:
+    left = f"{len(mesh.faces):,} faces"
+    right = f"{len(abstraction.primitives)} primitives"
+    return f"{title or 'input'}: {left}", (f"{method}: {right}" if method else right)
+
+
+def _render_to_file(path: Path, mesh, abstraction: Abstraction, size: int, title=None, method=None) -> None:
+    a, b = render_panels(mesh, abstraction, size)
+    tmp = path.with_name(path.name + ".tmp.png")
+    compose_preview(a, b, _labels(mesh, abstraction, title, method)).save(tmp)
+    os.replace(tmp, path)
+
+
+def write_preview(path, mesh, abstraction: Abstraction, size: int = PANEL, *,
+                  title: str | None = None, method: str | None = None, isolated: bool = True) -> bool:
+    """Write ``input | primitives`` as a PNG; on any failure warn and return ``False``.
+
+    Parameters
+    ----------
+    path : path
+        The PNG to write (replaced atomically).
+    mesh : lightsq.io.Mesh
+    abstraction : Abstraction
+    size : int
+        Panel side; the image is ``(2 size) x size``.
+    title, method : str, optional
+        Labels of the input panel (e.g. the mesh's name) and of the primitives panel
+        (e.g. the pipeline); the face and primitive counts follow them.
+    isolated : bool
+        Render in a child process (default), so a renderer that crashes or aborts
+        cannot take the caller down.
+
+    Returns
+    -------
+    bool
+        Whether the file was written.
+    """
+    path = Path(path)
+    try:
+        if not isolated:
+            _render_to_file(path, mesh, abstraction, size, title, method)
+            return True
+        return _render_in_child(path, mesh, abstraction, size, title, method)
+    except Exception as err:  # a preview is a convenience: never fail the run for it
+        log.warning("preview %s not written: %s", path, _one_line(err))
+        return False
+
+
+def _one_line(err) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[-1] if text else ''}".rstrip(": ")
+
+
+def _render_in_child(path: Path, mesh, abstraction: Abstraction, size: int, title, method) -> bool:
+    from lightsq.io.primitives_json import dumps_primitives
+
+    with tempfile.TemporaryDirectory(prefix="lightsq-render-") as tmp:
+        tmp = Path(tmp)
+        np.savez(tmp / "mesh.npz", vertices=mesh.vertices, faces=mesh.faces)
+        (tmp / "primitives.json").write_text(dumps_primitives(abstraction))
+        args = [sys.executable, "-m", "lightsq.io.render", str(tmp / "mesh.npz"),
+                str(tmp / "primitives.json"), str(path), str(int(size)), title or "", method or ""]
+        try:
+            proc = subprocess.run(args, capture_output=True, text=True, timeout=_RENDER_TIMEOUT_S,
+                                  env={**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")})
+        except subprocess.TimeoutExpired:
+            log.warning("preview %s not written: renderer timed out after %.0f s", path, _RENDER_TIMEOUT_S)
+            return False
+    if proc.returncode != 0 or not path.is_file():
+        lines = [ln.strip() for ln in proc.stderr.strip().splitlines() if ln.strip()]
+        why = lines[-1] if lines else f"renderer exited with status {proc.returncode}"
+        if proc.returncode < 0:
+            why = f"renderer crashed ({signal.Signals(-proc.returncode).name}): {why}"
+        log.warning("preview %s not written: %s", path, why)
+        return False
+    return True
+
+
+def _load_any_mesh(path: Path):
+    if path.suffix == ".npz":
+        from lightsq.io.mesh import Mesh
+
+        data = np.load(path)
+        return Mesh(vertices=data["vertices"], faces=data["faces"])
+    from lightsq.io import load_mesh
+
+    return load_mesh(path)[0]
+
+
+def main(argv=None) -> int:
+    """``python -m lightsq.io.render MESH PRIMITIVES_JSON OUT.png [SIZE [TITLE [METHOD]]]``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if len(argv) < 3:
+        print(main.__doc__, file=sys.stderr)
+        return 2
+    from lightsq.io import load_primitives
+
+    mesh = _load_any_mesh(Path(argv[0]))
+    abstraction = load_primitives(argv[1])
+    size = int(argv[3]) if len(argv) > 3 else PANEL
+    title = (argv[4] if len(argv) > 4 else "") or None
+    method = (argv[5] if len(argv) > 5 else "") or None
+    try:
+        _render_to_file(Path(argv[2]), mesh, abstraction, size, title, method)
+    except Exception as err:
+        print(f"render: {_one_line(err)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

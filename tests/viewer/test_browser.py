@@ -1,0 +1,153 @@
+"""The page in a real browser: Debian's chromium, headless, driven by Playwright.
+
+Screenshots go to ``outputs/test-artifacts/viewer/`` (or ``$LIGHTSQ_TEST_ARTIFACTS/viewer``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from lightsq.api import load_config
+from lightsq.io import load_primitives
+
+CHROMIUM = Path(os.environ.get("LIGHTSQ_CHROMIUM", "/usr/bin/chromium"))
+playwright_api = pytest.importorskip("playwright.sync_api", reason="the playwright package is not installed")
+if not CHROMIUM.exists():
+    pytest.skip(f"{CHROMIUM} not found (scripts/setup.sh installs Debian's chromium)", allow_module_level=True)
+
+# Headless, as root, on a machine with no network: no sandbox, no background traffic,
+# and WebGL from SwiftShader (software) since there is no GPU.
+ARGS = ["--no-sandbox", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", "--disable-quic", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+class Page:
+    """One tab on the viewer, recording errors and every URL it asks for."""
+
+    def __init__(self, browser, url, artifacts):
+        self.artifacts = artifacts
+        self.page = browser.new_page(viewport={"width": 1280, "height": 800})
+        self.errors, self.requests = [], []
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.page.goto(url)
+        self.wait_ready(0)
+
+    def wait_ready(self, index, timeout=60_000):
+        self.page.wait_for_selector(f'body[data-ready="run-{index}"]', timeout=timeout)
+
+    def js(self, expr):
+        return self.page.evaluate(expr)
+
+    def click_primitive(self, pid):
+        point = self.js(f"window.lightsqViewer.screenPoint({pid})")
+        assert point is not None, f"primitive {pid} is not visible anywhere in the view"
+        self.page.mouse.click(point["x"], point["y"])
+        self.page.wait_for_selector(f'#sel-table[data-id="{pid}"]', timeout=10_000)
+
+    def screenshot(self, name):
+        path = self.artifacts / name
+        self.page.screenshot(path=str(path))
+        return path
+
+
+def _visible_pid(page, prims):
+    """The first primitive id the view shows somewhere (largest first)."""
+    for p in sorted(prims, key=lambda q: -q.scale[0] * q.scale[1] * q.scale[2]):
+        if page.js(f"window.lightsqViewer.screenPoint({p.id})") is not None:
+            return p.id
+    pytest.fail("no primitive can be clicked in the view")
+
+
+def test_page_draws_every_primitive_and_a_click_selects_one(browser, serve, small_run, artifacts):
+    s = serve(small_run)
+    page = Page(browser, s.url, artifacts)
+    n = len(load_primitives(small_run / "primitives.json").primitives)
+    assert page.js("window.lightsqViewer.webgl()"), "no WebGL in headless chromium"
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == n
+    assert page.page.get_attribute("#n-drawn", "data-visible") == str(n)
+    assert page.page.locator("#prim-list li").count() == n
+
+    pid = _visible_pid(page, load_primitives(small_run / "primitives.json").primitives)
+    page.click_primitive(pid)  # a real mouse click on the canvas, picked by ray casting
+    assert page.js("window.lightsqViewer.selected()") == pid
+    table = page.page.text_content("#sel-table")
+    for word in ("id", str(pid), "stage", "category", "ε1", "scales", "volume", "local fit error"):
+        assert word in table
+    # Without multiscale the page says so and Refine is off.
+    assert page.page.is_disabled("#refine")
+    assert "multiscale is not available" in page.page.text_content("#refine-note").lower()
+    # Isolate, hide and show all act on what is drawn.
+    page.page.click("#isolate")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == 1
+    page.page.click("#show-all")
+    page.page.click("#hide")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == n - 1
+    page.page.click("#show-all")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == n
+    # Metrics and the four downloads are on the page.
+    assert "voxel IoU" in page.page.text_content("#metrics")
+    links = page.page.locator("#downloads a")
+    assert sorted(links.all_text_contents()) == ["parts.glb", "primitives.glb", "primitives.json", "primitives.usda"]
+    shot = page.screenshot("viewer_selected.png")
+    assert shot.stat().st_size > 10_000
+    # Offline: nothing but this server was asked for.
+    assert all(u.startswith(s.url) or u.startswith(("data:", "blob:")) for u in page.requests), page.requests
+    assert not page.errors, page.errors
+
+
+def test_refine_in_the_page_shows_the_new_run(browser, serve, multiscale_run, fake_refine, artifacts):
+    """Refine through the page, with a stand-in for the multiscale job (see conftest)."""
+    s = serve(multiscale_run, refine=fake_refine)
+    page = Page(browser, s.url, artifacts)
+    prims = load_primitives(multiscale_run / "primitives.json").primitives
+    pid = _visible_pid(page, prims)
+    page.click_primitive(pid)
+    assert not page.page.is_disabled("#refine")
+    page.page.click("#refine")
+    page.wait_ready(1)
+    new = load_primitives(multiscale_run.parent / f"{multiscale_run.name}_refine{pid}" / "primitives.json")
+    assert len(new.primitives) == len(prims) + 1
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == len(new.primitives)
+    assert f"N {len(prims)} → {len(new.primitives)}" in page.page.text_content("#refine-status")
+    assert page.page.locator("#run-select option").count() == 2
+    page.screenshot("viewer_refined.png")
+    assert not page.errors, page.errors
+
+
+def _multiscale_pipeline():
+    cfg = load_config("lightsq")
+    return cfg if any(str(n.name) == "multiscale" for n in cfg.pipeline.nodes) else None
+
+
+def test_refine_with_the_real_multiscale_stage(browser, serve, tmp_path, make_run, artifacts):
+    if _multiscale_pipeline() is None:
+        pytest.skip("the multiscale stage is not in this repository yet (pipeline 'lightsq' has no "
+                    "multiscale node); the page's refine path is covered with a stand-in job above")
+    run_dir = make_run(tmp_path, pipeline="lightsq")
+    s = serve(run_dir)
+    page = Page(browser, s.url, artifacts)
+    prims = load_primitives(run_dir / "primitives.json").primitives
+    pid = _visible_pid(page, prims)
+    page.click_primitive(pid)
+    page.page.click("#refine")
+    page.wait_ready(1, timeout=300_000)
+    new_dir = next(p for p in tmp_path.iterdir() if p.name.startswith(f"{run_dir.name}_refine"))
+    new = load_primitives(new_dir / "primitives.json")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == len(new.primitives)
+    assert f"→ {len(new.primitives)}" in page.page.text_content("#refine-status")
+    page.screenshot("viewer_refined_multiscale.png")
+    shutil.rmtree(new_dir)
