@@ -1,0 +1,64 @@
+"""The structure-aware pipeline on procedural shapes with known parts."""
+
+import pytest
+
+from lightsq import shapes
+from lightsq.api import load_config
+from lightsq.app import run_job
+from lightsq.geometry.grid import Grid
+from lightsq.metrics.structure import structure_scores
+
+FAST = ["stage.voxelize.resolution=64"]
+
+
+def _job(path, pipeline, cache, *extra):
+    cfg = load_config(pipeline, [f"input={path}", f"cache.dir={cache}", *FAST, *extra])
+    return run_job(cfg, None)
+
+
+@pytest.mark.parametrize("name", ["table", "mug"])
+def test_lightsq_primitives_align_with_known_parts(name, shape_file, tmp_path):
+    path = shape_file(name)
+    results = {}
+    for pipeline in ("lightsq", "carve"):
+        job = _job(path, pipeline, tmp_path / "cache")
+        results[pipeline] = structure_scores(job.abstraction.primitives, shapes.SHAPES[name](),
+                                             job.abstraction.frame, Grid(64))
+        assert job.metrics["iou"] > 0.85
+    mine = results["lightsq"]
+    assert mine["pure_share"] >= 0.9
+    assert mine["parts_covered"] == 1.0
+    assert mine["pure_share"] >= results["carve"]["pure_share"]
+
+
+def test_block_and_regrow_primitives_come_first_and_are_main(shape_file, tmp_path):
+    job = _job(shape_file("table"), "lightsq", tmp_path / "cache")
+    stages = [p.stage for p in job.abstraction.primitives]
+    structural = [s for s in stages if s in ("block", "regrow")]
+    assert structural and stages[:len(structural)] == structural
+    assert all(p.category == "main" for p in job.abstraction.primitives
+               if p.stage in ("block", "regrow"))
+    # One-per-hull stops after block: as many primitives as merged parts, all "block".
+    oph = _job(shape_file("table"), "one_per_hull", tmp_path / "cache")
+    assert {p.stage for p in oph.abstraction.primitives} == {"block"}
+    assert len(oph.abstraction.primitives) == len(structural)
+
+
+def test_fill_or_merge_change_does_not_rerun_voxelize_or_slices(shape_file, tmp_path):
+    path = shape_file("l_bracket")
+    first = _job(path, "lightsq", tmp_path / "cache")
+    assert first.metrics["cache_hits"] == []
+    fill = _job(path, "lightsq", tmp_path / "cache", "stage.fill.min_new_voxels=25")
+    assert set(fill.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split",
+                                               "merge", "block", "regrow"}
+    merge = _job(path, "lightsq", tmp_path / "cache", "stage.merge.threshold=0.75")
+    assert set(merge.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split"}
+    again = _job(path, "lightsq", tmp_path / "cache")
+    assert set(again.metrics["cache_hits"]) == set(again.metrics["seconds"])
+
+
+@pytest.mark.parametrize("swap", ["stage/slice_planes=uniform", "stage/convex_split=none",
+                                  "stage/merge=none", "stage/prune=none"])
+def test_every_structure_variant_runs_on_a_small_shape(swap, shape_file, tmp_path):
+    job = _job(shape_file("snowman"), "lightsq", tmp_path / "cache", swap)
+    assert len(job.abstraction.primitives) > 0 and job.metrics["iou"] > 0.8
