@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.hulls import label_by_hulls
 from ..geometry.mcts import convex_split, single_part
 from ..geometry.merge import adaptive_merge, no_merge
 from ..geometry.slices import saliency_planes, uniform_planes
@@ -75,6 +76,35 @@ class MCTSSplit(Stage):
                               min_part_voxels=self.min_part_voxels, max_parts=self.max_parts,
                               seed=self.seed)
         return {"parts": labels}
+
+
+@dataclass(frozen=True)
+class CoACDSplit(Stage):
+    """The ``coacd`` package (Wei et al. 2022) on the normalized mesh, its convex parts
+    voxelized into the same label volume as the MCTS split, for comparison."""
+
+    inputs = (keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
+    outputs = (keys.PARTS,)
+    version = 1
+
+    threshold: float = 0.05
+    max_convex_hull: int = -1
+    preprocess_mode: str = "auto"
+    resolution: int = 2000
+    mcts_iterations: int = 150
+    seed: int = 0
+
+    def __call__(self, mesh, frame, sdf, grid):
+        import coacd  # optional: only this variant needs it
+
+        coacd.set_log_level("error")
+        cm = coacd.Mesh(np.asarray(frame.to_normalized(mesh.vertices)), np.asarray(mesh.faces))
+        parts = coacd.run_coacd(cm, threshold=self.threshold,
+                                max_convex_hull=self.max_convex_hull,
+                                preprocess_mode=self.preprocess_mode, resolution=self.resolution,
+                                mcts_iterations=self.mcts_iterations, seed=self.seed)
+        hulls = [np.asarray(v) for v, _ in parts]
+        return {"parts": label_by_hulls(np.asarray(sdf) < 0, grid, hulls)}
 
 
 @dataclass(frozen=True)

@@ -62,3 +62,10 @@ def test_fill_or_merge_change_does_not_rerun_voxelize_or_slices(shape_file, tmp_
 def test_every_structure_variant_runs_on_a_small_shape(swap, shape_file, tmp_path):
     job = _job(shape_file("snowman"), "lightsq", tmp_path / "cache", swap)
     assert len(job.abstraction.primitives) > 0 and job.metrics["iou"] > 0.8
+
+
+def test_coacd_split_swaps_in(shape_file, tmp_path):
+    pytest.importorskip("coacd")
+    job = _job(shape_file("l_bracket", 48), "one_per_hull", tmp_path / "cache",
+               "stage/convex_split=coacd", "stage.convex_split.resolution=500")
+    assert 2 <= len(job.abstraction.primitives) <= 8 and job.metrics["iou"] > 0.8
