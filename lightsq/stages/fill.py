@@ -27,7 +27,7 @@ class CarvingFill(FitParams, Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 3
+    version = 4
 
     max_primitives: int = 200
     min_component_voxels: int = 30
