@@ -23,6 +23,10 @@ bench:
   # warning where there is none) and compose contact_sheet.png from them.
   preview: true
   preview_size: 256
+  # raycast: Open3D's CPU ray casting (lightsq.io.raycast). offscreen: Open3D's offscreen
+  # renderer (Filament; software Vulkan on CPU) -- with every core busy running jobs it
+  # rarely finishes a frame in time (0 of 6 within 25 s here). auto: offscreen, then raycast.
+  renderer: raycast
   contact_sheet: true
   plots: true
   # Stop a job after this many seconds (its row says so); null: no limit.

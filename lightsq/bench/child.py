@@ -8,9 +8,8 @@ preview when nothing it shows changed). What happened
 goes to ``RUN_DIR/outcome.json``: ``{"status": "ok" | "failed", "reason", "peak_rss_mb",
 "preview"}``; the log goes to stdout/stderr, which the parent sends to ``run.log``.
 
-``peak_rss_mb`` is this fresh process's ``ru_maxrss`` (and that of the mesh reader it
-forks) read as soon as the pipeline is done, so it is the job's own peak and does not
-include the preview's renderer.
+``peak_rss_mb`` is read as soon as the pipeline is done (:func:`peak_rss_mb`): the job's
+own peak, without the preview's renderer.
 """
 
 from __future__ import annotations
@@ -28,10 +27,16 @@ log = logging.getLogger("lightsq")
 
 
 def peak_rss_mb() -> float:
-    """This process's peak resident set, or its waited-for children's if larger (MB)."""
-    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return round(max(own, kids) / 1024.0, 1)  # KiB on Linux
+    """This job's peak resident set so far, MB: this process's since its exec (``VmHWM``;
+    its ``ru_maxrss`` would include the worker that started it, see
+    :mod:`lightsq.bench.job`), or that of a helper it forked and reaped (the mesh reader),
+    if larger."""
+    from lightsq.bench.job import _maxrss_mb, vm_hwm_mb
+
+    own = vm_hwm_mb()
+    if own is None:
+        own = _maxrss_mb(resource.getrusage(resource.RUSAGE_SELF))
+    return round(max(own, _maxrss_mb(resource.getrusage(resource.RUSAGE_CHILDREN))), 1)
 
 
 def _write(path: Path, outcome: dict) -> None:
@@ -70,12 +75,12 @@ def run(run_dir: Path) -> int:
     outcome = {"status": "ok", "reason": "", "peak_rss_mb": peak_rss_mb(), "preview": False}
     _write(outcome_file, outcome)  # the results stand even if rendering crashes below
     if bench.get("preview", True):
-        outcome["preview"] = _preview(run_dir, cfg, mesh, job, int(bench.get("preview_size", 256)))
+        outcome["preview"] = _preview(run_dir, cfg, bench, mesh, job, int(bench.get("preview_size", 256)))
         _write(outcome_file, outcome)
     return 0
 
 
-def _preview(run_dir: Path, cfg, mesh, job, size: int) -> bool:
+def _preview(run_dir: Path, cfg, bench, mesh, job, size: int) -> bool:
     """Write ``preview.png``, or keep the previous sweep's when nothing it shows changed."""
     preview = run_dir / "preview.png"
     if preview.is_file():  # run_job wrote one already
@@ -84,7 +89,7 @@ def _preview(run_dir: Path, cfg, mesh, job, size: int) -> bool:
     method = str(cfg.pipeline.name)
     digest = hashlib.sha256((run_dir / "primitives.json").read_bytes())
     digest.update(json.dumps([job.metrics.get("provenance", {}).get("input_sha256"), size, title,
-                              method]).encode())
+                              method, str(bench.get("renderer", "raycast"))]).encode())
     key = digest.hexdigest()
     old_png, old_key = run_dir / ".prev.preview.png", run_dir / ".prev.preview.key"
     if old_png.is_file() and old_key.is_file() and old_key.read_text() == key:
@@ -94,9 +99,10 @@ def _preview(run_dir: Path, cfg, mesh, job, size: int) -> bool:
     else:
         from lightsq.io.render import write_preview
 
-        # In a process of its own: a renderer that aborts (no Vulkan driver does) must not
-        # take this job's results with it.
-        ok = write_preview(preview, mesh, job.abstraction, size, title=title, method=method)
+        # The offscreen renderer runs in a process of its own: one that aborts (no Vulkan
+        # driver does) must not take this job's results with it.
+        ok = write_preview(preview, mesh, job.abstraction, size, title=title, method=method,
+                           renderer=str(bench.get("renderer", "raycast")))
     if ok:
         (run_dir / "preview.key").write_text(key)
     return ok

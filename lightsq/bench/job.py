@@ -6,9 +6,11 @@ the job's composed config. The job's work runs in a *fresh child process*
 
 * **peak memory is the job's own.** ``ru_maxrss`` is a high-water mark for the life of a
   process: a reused joblib/Ray worker that once held a 3 GB job reports 3 GB for every job
-  after it, and deltas of it are zero. A new interpreter per job starts from nothing, so
-  its ``ru_maxrss`` (read by the child when the pipeline is done, and by ``os.wait4`` when
-  it exits) belongs to this job alone;
+  after it, and deltas of it are zero. A new interpreter per job starts from nothing; its
+  peak is read from ``VmHWM`` (``/proc/<pid>/status``), the high-water mark of the address
+  space it got at ``exec``. Not from the child's ``ru_maxrss`` (``wait4``, or the child's
+  own ``getrusage``): Linux carries the *parent's* resident set at fork time over the exec
+  into it, so every job would report at least its worker's size;
 * **a crash is one failed row**, not a dead worker that takes the sweep down (a C++
   reader or renderer can abort the process; the OOM killer can end it);
 * **a time limit** (``bench.timeout_s``) can stop a job cleanly.
@@ -41,7 +43,6 @@ from lightsq.bench.meshes import mesh_path
 log = logging.getLogger("lightsq.bench")
 
 
-
 @dataclass(frozen=True)
 class Measured:
     """How a child process ended: exit code (negative: the signal), wall time, peak RSS."""
@@ -52,19 +53,43 @@ class Measured:
     timed_out: bool = False
 
 
+def vm_hwm_mb(pid="self") -> float | None:
+    """Peak resident set of a process since its ``exec`` (``VmHWM``), MB; ``None`` without
+    ``/proc`` or once it has exited."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0  # kB
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _maxrss_mb(usage) -> float:
+    # KiB on Linux, bytes on macOS.
+    return usage.ru_maxrss / (1024.0 * 1024.0 if sys.platform == "darwin" else 1024.0)
+
+
 def run_measured(args, log_path: Path, env=None, timeout_s: float | None = None) -> Measured:
     """Run ``args`` to completion; its stdout and stderr go to ``log_path``.
 
-    The child is reaped with ``os.wait4``, whose ``ru_maxrss`` (KiB on Linux) is the
-    child's own peak resident set (and that of any of its children it waited for).
+    The child's peak memory is its ``VmHWM``, polled while it runs (the value is a
+    high-water mark, so the last poll before it exits holds the peak up to then); where
+    there is no ``/proc``, ``wait4``'s ``ru_maxrss`` (which includes this process's size
+    when it started the child).
     """
     t0 = time.perf_counter()
     with open(log_path, "ab") as out:
         proc = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env)
     timed_out = False
+    peak = None
     try:
         while True:
+            hwm = vm_hwm_mb(proc.pid)  # before the reap: an exited child still has its numbers
+            if hwm is not None:
+                peak = hwm if peak is None else max(peak, hwm)
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
             if pid:
                 break
@@ -79,7 +104,8 @@ def run_measured(args, log_path: Path, env=None, timeout_s: float | None = None)
         os.wait4(proc.pid, 0)
         raise
     proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here, not by Popen
-    return Measured(proc.returncode, time.perf_counter() - t0, usage.ru_maxrss / 1024.0, timed_out)
+    return Measured(proc.returncode, time.perf_counter() - t0,
+                    _maxrss_mb(usage) if peak is None else peak, timed_out)
 
 
 def _absolute(path, base: Path) -> str:
@@ -94,6 +120,7 @@ def prepare(cfg: DictConfig, run_dir: Path, base: Path) -> tuple[DictConfig, Pat
     with open_dict(job):
         job.input = str(mesh)
         job.cache.dir = _absolute(job.cache.dir, base)
+        job.preview = False  # run_job's own preview: the child renders with bench.renderer
     return job, mesh
 
 
@@ -161,15 +188,15 @@ def execute(cfg: DictConfig, run_dir: Path, base: Path, pipeline: str | None = N
                          timeout_s=None if timeout is None else float(timeout))
         outcome_file = run_dir / "outcome.json"
         outcome = json.loads(outcome_file.read_text()) if outcome_file.is_file() else None
-        row.update(wall_s=round(m.wall_s, 3), process_peak_rss_mb=round(m.peak_rss_mb, 1))
+        row.update(wall_s=round(m.wall_s, 3), peak_rss_mb=round(m.peak_rss_mb, 1))
+        if outcome and outcome.get("peak_rss_mb") is not None:
+            row["peak_rss_mb"] = outcome["peak_rss_mb"]  # when the pipeline was done
         if outcome is not None and outcome.get("status") == "ok" and not m.timed_out:
-            row.update(status="ok", peak_rss_mb=outcome.get("peak_rss_mb"),
-                       preview=bool(outcome.get("preview")))
+            row.update(status="ok", preview=bool(outcome.get("preview")))
             if m.returncode != 0:  # died after the results were written (the renderer)
                 row["reason"] = f"results written; then {_failure_reason(m, None, run_dir / 'run.log', timeout)}"
         else:
             row["reason"] = _failure_reason(m, outcome, run_dir / "run.log", timeout)
-            row["peak_rss_mb"] = (outcome or {}).get("peak_rss_mb")
     except Exception as err:  # never raise: Hydra's sweeper would stop the whole sweep
         row["reason"] = f"{type(err).__name__}: {err}".splitlines()[0]
         log.debug("job failed before its process ran:\n%s", traceback.format_exc())

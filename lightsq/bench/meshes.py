@@ -43,9 +43,10 @@ def _entries(data) -> list[str]:
 
 
 def _glob_root(pattern: str) -> Path:
+    """The folder of a glob before its first wildcard."""
     parts = Path(pattern).parts
-    fixed = [p for p in parts[: next((i for i, p in enumerate(parts) if glob.has_magic(p)), len(parts))]]
-    return Path(*fixed) if fixed else Path(".")
+    first = next((i for i, p in enumerate(parts) if glob.has_magic(p)), len(parts))
+    return Path(*parts[:first]) if first else Path(".")
 
 
 def _expand(entry: str, base: Path) -> tuple[Path, list[Path]]:

@@ -7,9 +7,8 @@ A row joins the job's ``row.json`` (status, reason, wall time, peak memory: writ
 overlap_rate, cd, emd`` first, then any other, nested ones as ``a.b``), ``seconds`` (the
 job's :func:`lightsq.app.run_job` wall time: mesh loading and every stage), one
 ``seconds.<stage>`` per stage, ``wall_s`` (the job process's wall time, interpreter start
-and preview included), ``peak_rss_mb`` (the job's own peak resident memory while it ran the
-pipeline), ``process_peak_rss_mb`` (the job process's peak, preview included),
-``cached_stages`` / ``n_stages`` / ``cache_hits`` (stages served from the stage cache),
+and preview included), ``peak_rss_mb`` (the job's own peak resident memory until its
+pipeline was done: see :mod:`lightsq.bench.job`), ``cached_stages`` / ``n_stages`` / ``cache_hits`` (stages served from the stage cache),
 ``preview`` and ``run_dir`` (relative to the benchmark folder).
 """
 
@@ -24,8 +23,7 @@ from pathlib import Path
 MAIN_METRICS = ("N", "iou", "overlap_rate", "cd", "emd")
 _NOT_METRICS = {"seconds", "cache_hits", "wall_seconds", "provenance"}
 _HEAD = ("mesh", "pipeline", "status", "reason")
-_TAIL = ("wall_s", "peak_rss_mb", "process_peak_rss_mb", "cached_stages", "n_stages",
-         "cache_hits", "preview", "run_dir")
+_TAIL = ("wall_s", "peak_rss_mb", "cached_stages", "n_stages", "cache_hits", "preview", "run_dir")
 
 
 def _flatten(prefix: str, value, out: dict) -> None:
@@ -45,7 +43,7 @@ def row_from_run(run_dir: Path, out_dir: Path) -> dict | None:
         return None
     raw = json.loads((run_dir / "row.json").read_text())
     row = {k: raw.get(k) for k in _HEAD}
-    row.update({k: raw.get(k) for k in ("wall_s", "peak_rss_mb", "process_peak_rss_mb", "preview")})
+    row.update({k: raw.get(k) for k in ("wall_s", "peak_rss_mb", "preview")})
     row["started_at"], row["finished_at"] = raw.get("started_at"), raw.get("finished_at")
     try:
         row["run_dir"] = run_dir.resolve().relative_to(Path(out_dir).resolve()).as_posix()

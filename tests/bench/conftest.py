@@ -49,16 +49,3 @@ def _run_bench(args, cwd, timeout=300):
 def run_bench():
     """``run_bench(args, cwd)`` runs ``lightsq-bench ARGS`` (on 32^3 grids) in ``cwd``."""
     return _run_bench
-
-
-@pytest.fixture(scope="session")
-def renderer(tmp_path_factory) -> bool:
-    """Whether this machine can render previews (set-up installs software Vulkan)."""
-    from lightsq.io.render import write_preview
-    from lightsq.io.mesh import Mesh
-    from lightsq.primitives import Abstraction, Frame
-
-    cube = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
-    mesh = Mesh(cube, np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
-    return write_preview(tmp_path_factory.mktemp("probe") / "p.png", mesh,
-                         Abstraction(Frame((0, 0, 0), 1.0), ()), 32)

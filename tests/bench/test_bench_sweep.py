@@ -66,7 +66,7 @@ def test_results_have_one_row_per_job_and_the_right_columns(sweep):
     assert cols[4:9] == list(MAIN_METRICS)
     stage_cols = [c for c in cols if c.startswith("seconds.")]
     assert stage_cols == [f"seconds.{s}" for s in STAGES]  # pipeline order
-    for c in ("seconds", "wall_s", "peak_rss_mb", "process_peak_rss_mb", "cached_stages", "run_dir"):
+    for c in ("seconds", "wall_s", "peak_rss_mb", "cached_stages", "run_dir"):
         assert c in cols, c
     assert len(_ok(rows)) == 4
 
@@ -81,7 +81,7 @@ def test_numbers_match_each_runs_metrics_json(sweep):
         assert row["seconds"] == metrics["wall_seconds"]
         assert row["cached_stages"] == len(metrics["cache_hits"])
         # The job's own peak: a fresh interpreter with lightsq loaded, not a worker's history.
-        assert 50 < row["peak_rss_mb"] <= row["process_peak_rss_mb"] + 1e-9 < 4000
+        assert 50 < row["peak_rss_mb"] < 4000
 
 
 def test_broken_mesh_is_a_failed_row_and_a_warning(sweep):
@@ -130,14 +130,12 @@ def test_summary_is_table_1_with_the_best_values_bold(sweep):
     assert re.search(r"Wall time [\d.]+ s, [\d.]+ meshes per hour \(joblib launcher, \d+ workers\)", summary)
 
 
-def test_contact_sheet_has_a_row_per_mesh_and_a_column_per_pipeline(sweep, renderer):
+def test_contact_sheet_has_a_row_per_mesh_and_a_column_per_pipeline(sweep):
     from PIL import Image
 
     with Image.open(sweep["out"] / "contact_sheet.png") as im:
         w, h = im.size
     assert w == 256 * (1 + len(PIPELINES)) and (h - 28) == 256 * 3
-    if not renderer:
-        pytest.skip("no offscreen renderer here (libvulkan1, mesa-vulkan-drivers): previews not checked")
     for r in _ok(sweep["first_rows"]):
         assert r["preview"] is True
         with Image.open(sweep["out"] / r["run_dir"] / "preview.png") as im:

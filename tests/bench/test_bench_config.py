@@ -1,0 +1,67 @@
+"""conf/bench.yaml composes into the sweep lightsq-bench runs; the launcher configs instantiate."""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+
+from lightsq.bench import resolvers
+from lightsq.bench.callbacks import BenchError, sweep_jobs
+
+CONF = str(Path(__file__).resolve().parents[2] / "conf")
+
+
+def _compose(overrides):
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        return compose("bench", overrides=overrides, return_hydra_config=True)
+
+
+@pytest.fixture
+def data(tmp_path):
+    (tmp_path / "small.ply").write_text("x")
+    (tmp_path / "big.ply").write_text("x" * 100)
+    (tmp_path / "reference").mkdir()
+    (tmp_path / "reference" / "result.glb").write_text("x")
+    return tmp_path
+
+
+def test_the_sweep_is_pipelines_by_meshes_largest_first(data):
+    cfg = _compose([f"data={data}", "pipelines=[carve,mps]", "exclude=[reference/*]"])
+    assert cfg.hydra.mode.name == "MULTIRUN"
+    assert cfg.hydra.sweeper.params.pipeline == "carve,mps"
+    assert cfg.hydra.sweeper.params.mesh == "'big.ply','small.ply'"
+    assert sweep_jobs(cfg) == [("carve", "big.ply"), ("carve", "small.ply"),
+                               ("mps", "big.ply"), ("mps", "small.ply")]
+    assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
+    assert "stage" in cfg and "cache" in cfg  # the whole lightsq config is there
+
+
+def test_pipelines_are_checked_against_the_configs(data):
+    assert resolvers.pipeline_names("all") == resolvers.available_pipelines()
+    assert {"carve", "mps"} <= set(resolvers.available_pipelines())
+    cfg = _compose([f"data={data}", "pipelines=[carve,nope]"])
+    with pytest.raises(Exception, match="conf/pipeline/<name>.yaml for nope"):
+        OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)
+
+
+def test_extra_sweep_axes_are_refused(data):
+    cfg = _compose([f"data={data}"])
+    cfg.hydra.overrides.task = ["stage.voxelize.resolution=32,64"]
+    with pytest.raises(BenchError, match="sweeps meshes x pipelines only"):
+        sweep_jobs(cfg)
+
+
+@pytest.mark.parametrize("launcher,target", [("bench_slurm", "SlurmLauncher"),
+                                             ("bench_submitit_local", "LocalLauncher"),
+                                             ("bench_ray", "RayLauncher")])
+def test_launcher_configs_instantiate(data, launcher, target):
+    if launcher == "bench_ray":
+        pytest.importorskip("hydra_plugins.hydra_ray_launcher.ray_launcher")
+    cfg = _compose([f"data={data}", f"hydra/launcher={launcher}"])
+    obj = instantiate(cfg.hydra.launcher)
+    assert type(obj).__name__ == target
+    if launcher == "bench_slurm":
+        assert obj.params["cpus_per_task"] == 1 and obj.params["mem_gb"] == 8
+        assert obj.params["submitit_folder"].endswith(".submitit/%j")

@@ -1,0 +1,46 @@
+"""summary.md: Table 1's layout, the best value of each column bold, N never."""
+
+from lightsq.bench.summary import render, table
+
+
+def _row(p, mesh, cd, emd, iou, orate, n, sec, status="ok"):
+    return {"mesh": mesh, "pipeline": p, "status": status, "cd": cd, "emd": emd, "iou": iou,
+            "overlap_rate": orate, "N": n, "seconds": sec}
+
+
+ROWS = [
+    _row("a", "m1", 0.0400, 0.050, 0.90, 1.010, 10, 5.0), _row("a", "m2", 0.0600, 0.070, 0.80, 1.030, 20, 7.0),
+    _row("b", "m1", 0.0300, 0.060, 0.95, 1.500, 60, 9.0), _row("b", "m2", 0.0300, 0.060, 0.93, 1.700, 70, 11.0),
+    _row("c", "m1", None, None, None, None, None, None, status="failed"),
+    _row("c", "m2", 0.0300, 0.061, 0.70, 1.020, 5, 6.0),
+]
+
+
+def _cells(lines, p):
+    for line in lines:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0] == p:
+            return cells[1:]
+    raise AssertionError(p)
+
+
+def test_best_values_are_bold_ties_included_and_n_is_not_ranked():
+    lines = table(ROWS, ["a", "b", "c"])
+    assert lines[0] == "| Pipeline | CD ↓ | EMD ↓ | Voxel-IoU ↑ | OR ↓ | N̄ | median s ↓ | meshes |"
+    # Means over each pipeline's finished meshes (c's failed m1 is left out).
+    assert _cells(lines, "a") == ["0.0500", "**0.0600**", "0.850", "**1.020**", "15.0", "**6.0**", "2/2"]
+    assert _cells(lines, "b") == ["**0.0300**", "**0.0600**", "**0.940**", "1.600", "65.0", "10.0", "2/2"]
+    assert _cells(lines, "c") == ["**0.0300**", "0.0610", "0.700", "**1.020**", "5.0", "**6.0**", "1/2"]
+
+
+def test_a_single_pipeline_is_not_bolded():
+    lines = table([r for r in ROWS if r["pipeline"] == "a"], ["a"])
+    assert "**" not in "\n".join(lines)
+
+
+def test_render_has_counts_rate_subsets_and_failures():
+    rows = [dict(r, mesh=f"set{i % 2}/{r['mesh']}") for i, r in enumerate(ROWS)]
+    text = render(rows, ["a", "b", "c"], wall_s=3600.0, workers="joblib launcher, 2 workers")
+    assert "Wall time 1 h 00 min 00 s" in text and "meshes per hour (joblib launcher, 2 workers)" in text
+    assert "## set0/" in text and "## set1/" in text
+    assert "## Failed jobs" in text
