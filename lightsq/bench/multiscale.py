@@ -11,33 +11,29 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
+from hydra.utils import instantiate
 
 from ..api import load_config
 from ..app import run_job
+from ..geometry.grid import Grid
 from ..geometry.meshsdf import MeshSDF
 from ..geometry.multiscale import local_iou
 from ..io import load_mesh
 
 
 def measure(mesh_path: str, k: int, overrides=()) -> dict:
-    base_cfg = load_config("lightsq", [f"input={mesh_path}", *overrides])
-    base = run_job(base_cfg, None)
+    """Run ``lightsq`` without and with ``targets=auto``; local IoU of each refined region."""
+    base = run_job(load_config("lightsq", [f"input={mesh_path}", *overrides]), None)
     cfg = load_config("lightsq", [f"input={mesh_path}", "stage.multiscale.targets=auto",
                                   f"stage.multiscale.k={k}", *overrides])
-    stage = __import__("hydra.utils", fromlist=["instantiate"]).instantiate(
-        cfg.stage.multiscale, _convert_="all")
     refined = run_job(cfg, None)
+    stage = instantiate(cfg.stage.multiscale, _convert_="all")
     before = base.abstraction
     mesh, _ = load_mesh(mesh_path)
     sdf_at = MeshSDF(before.frame.to_normalized(mesh.vertices), mesh.faces)
-    from ..geometry.grid import Grid
-    from ..pipeline import Cache  # noqa: F401  (documentation: upstream is cached)
-    import numpy as _np
     grid = Grid(int(cfg.stage.voxelize.resolution))
-    from ..geometry.carve import truncate  # noqa: F401
-    sdf = MeshSDF(before.frame.to_normalized(mesh.vertices), mesh.faces)(grid.centers())
-    targets = stage.chosen(before.primitives, sdf.reshape(grid.shape), grid)
+    sdf = sdf_at(grid.centers()).reshape(grid.shape)
+    targets = stage.chosen(before.primitives, sdf, grid)
     new = [p.params() for p in refined.abstraction.primitives if p.stage == "multiscale"]
     rows = []
     for t in targets:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 
 from ..geometry import meshsdf
 from ..geometry.carve import truncate
