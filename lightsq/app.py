@@ -19,6 +19,7 @@ from omegaconf import DictConfig
 from .errors import ConfigError, LightSQError
 from .io import load_mesh, load_primitives, mesh_file_hash
 from .io.mesh import SourceFile
+from .io.render import write_preview
 from .pipeline import Cache, Node, Pipeline, run
 from .primitives import Abstraction
 from .stages import keys
@@ -110,6 +111,9 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
     abstraction = Abstraction(frame=frame, primitives=prims)
     if run_dir is not None and "primitives.json" in files:
         abstraction = load_primitives(run_dir / "primitives.json")  # what users will read
+    if run_dir is not None and cfg.get("preview", True):
+        write_preview(run_dir / "preview.png", mesh, abstraction, title=path.name,
+                      method=str(cfg.pipeline.name), renderer="raycast")
     return JobResult(abstraction, metrics, run_dir)
 
 

@@ -34,7 +34,8 @@ def test_sample_run_writes_a_complete_run_folder(sample_runs):
     tmp, first, _ = sample_runs
     assert first.returncode == 0, first.stderr
     run = tmp / "a"
-    for name in ("primitives.json", "primitives.glb", "metrics.json", ".hydra/config.yaml"):
+    for name in ("primitives.json", "primitives.glb", "metrics.json", ".hydra/config.yaml",
+                 "preview.png"):
         assert (run / name).is_file(), name
     assert (run / "lightsq.log").is_file()
     abstraction = load_primitives(run / "primitives.json")

@@ -103,7 +103,9 @@ def render(rows: Sequence[dict], pipelines: Sequence[str], wall_s: float | None 
     part = [r for r in ok if r.get("cached_stages") and r not in full]
     if full or part:
         out += ["", f"Stage cache: {len(full)} of {len(ok)} finished jobs were served entirely "
-                f"from the cache, {len(part)} partly; their seconds are not compute times."]
+                f"from the cache, {len(part)} partly; their seconds leave out the stages served "
+                "from the cache (e.g. a mesh's voxelize, computed by the first pipeline that ran "
+                "on it)."]
     out += ["", *table(rows, pipelines), "",
             "Means over the meshes each pipeline finished (the `meshes` column); best value in "
             "bold, except N̄, which the paper's Table 1 does not rank. `median s`: the median "
