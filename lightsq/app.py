@@ -63,10 +63,10 @@ def build_pipeline(cfg: DictConfig) -> Pipeline:
     return Pipeline(nodes, sources=(keys.MESH.name, keys.SOURCE.name))
 
 
-def provenance(path: Path, cfg: DictConfig) -> dict:
+def provenance(source: SourceFile, cfg: DictConfig) -> dict:
     versions = {"lightsq": _version("lightsq"), "python": platform.python_version()}
     versions.update({d: _version(d) for d in _DEPENDENCIES})
-    return {"input": str(path), "input_sha256": mesh_file_hash(path),
+    return {"input": source.path, "input_sha256": source.sha256,
             "pipeline": str(cfg.pipeline.name), "seed": int(cfg.seed), "versions": versions}
 
 
@@ -99,7 +99,7 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}
     metrics["cache_hits"] = [r.name for r in result.records if r.cached]
     metrics["wall_seconds"] = round(time.perf_counter() - started, 3)
-    metrics["provenance"] = provenance(path, cfg) if source.path else {}
+    metrics["provenance"] = provenance(source, cfg) if source.path else {}
     if run_dir is not None:
         run_dir = Path(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -153,17 +153,16 @@ def local_errors(primitives, sdf: np.ndarray, grid: Grid) -> np.ndarray:
     n = len(primitives)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    pts = grid.centers()
-    covered = np.zeros(len(pts), dtype=bool)
+    covered = np.zeros(grid.shape, dtype=bool)
     for p in primitives:
         s, a, R, t = p
         half = np.abs(R) @ a
         lo, hi = grid.index_box(t - half, t + half)
         if all(h > l for l, h in zip(lo, hi)):
-            sub = np.zeros(grid.shape, dtype=bool)
-            sub[tuple(slice(l, h) for l, h in zip(lo, hi))] = True
-            idx = np.flatnonzero(sub.reshape(-1))
-            covered[idx[sq.inside(pts[idx], *p)]] = True
+            sl = tuple(slice(l, h) for l, h in zip(lo, hi))
+            covered[sl] |= sq.inside(grid.centers(lo, hi), *p).reshape(covered[sl].shape)
+    pts = grid.centers()
+    covered = covered.reshape(-1)
     wrong = np.flatnonzero((np.asarray(sdf).reshape(-1) < 0) != covered)
     if len(wrong) == 0:
         return np.zeros(n, dtype=np.int64)
