@@ -70,9 +70,14 @@ def figure():
 
 
 def l_bracket():
-    """Two boxes meeting at a right angle."""
+    """A long base and a shorter upright arm standing on its end.
+
+    The arms differ in length on purpose: the corner block belongs to the base (it lies
+    inside the base box only), and with equal arms cutting it off either arm would be
+    equally right, which would make the known parts a coin flip.
+    """
     return [part([0.2, 0.2], [0.6, 0.25, 0.15], [0, 0, -0.45]),
-            part([0.2, 0.2], [0.15, 0.25, 0.45], [-0.45, 0, 0.15])]
+            part([0.2, 0.2], [0.15, 0.25, 0.3], [-0.45, 0, 0.0])]
 
 
 def dumbbell():

@@ -151,8 +151,16 @@ class _Parts:
         e = [max(v - self.thr, 0.0) for v in c]
         return max(e) + self.eta * sum(e)
 
+    def largest(self, key, j) -> int:
+        """Voxels of the largest piece that plane ``j`` cuts from part ``key``."""
+        return max(self.size(k) for k in self.split(key, j))
+
     def ranked(self, key, m: int):
-        """The ``m`` best cuts of a part by the cost of its pieces, ``[(cost, n_pieces, j)]``.
+        """The ``m`` best cuts of a part, ``[(cost, n_pieces, -largest piece, j)]``.
+
+        Ordered by the cost of the pieces, then fewer pieces, then the larger largest
+        piece: of two equally convex cuts, the one that trims a smaller limb off an intact
+        body (an L's short arm off its long one) rather than halving the body.
 
         Branch and bound: every admissible cut gets the cheap bound from ``k R_v``; exact
         costs (with ``h``) are computed in bound order until the ``m``-th best exact cost
@@ -163,13 +171,13 @@ class _Parts:
             for j in range(len(self.planes)):
                 pcs = self.split(key, j)
                 if pcs is not None:
-                    cands.append((self._local(pcs, False), len(pcs), j))
+                    cands.append((self._local(pcs, False), len(pcs), -self.largest(key, j), j))
             cands.sort()
             self._ranked[key] = [cands, []]              # bounds left, exact results
         cands, done = self._ranked[key]
-        while cands and (len(done) < m or cands[0][:2] <= done[m - 1][:2]):
-            _, npc, j = cands.pop(0)
-            done.append((self._local(self.split(key, j), True), npc, j))
+        while cands and (len(done) < m or cands[0][:3] <= done[m - 1][:3]):
+            _, npc, big, j = cands.pop(0)
+            done.append((self._local(self.split(key, j), True), npc, big, j))
             done.sort()
         return done[:m]
 
@@ -249,7 +257,7 @@ class _Search:
             key = self.target(state)
             if key is None:
                 break
-            state = self.apply(state, key, self.P.ranked(key, 1)[0][2])
+            state = self.apply(state, key, self.P.ranked(key, 1)[0][-1])
             best = max(best, score(state))
         return best
 
@@ -277,7 +285,7 @@ class _Search:
                 tgt = key if node is root else self.target(node.state)
                 node.target = tgt
                 node.untried = [] if tgt is None or node.depth >= max_depth else \
-                    [j for _, _, j in self.P.ranked(tgt, self.branching)]
+                    [c[-1] for c in self.P.ranked(tgt, self.branching)]
             if node.untried:
                 j = node.untried.pop(int(rng.integers(len(node.untried))))
                 child = _Node(self.apply(node.state, node.target, j), node.depth + 1, node, j)
@@ -298,7 +306,10 @@ class _Search:
                 n = n.parent
         if not root.children:
             return None, -math.inf
-        best = max(root.children, key=lambda c: (c.best, c.visits, -c.action))
+        # equal rewards (common: fully convex outcomes) go to the cut keeping the larger piece
+        top = max(c.best for c in root.children)
+        tied = [c for c in root.children if c.best >= top - 1e-9]
+        best = max(tied, key=lambda c: (self.P.largest(key, c.action), c.visits, -c.action))
         return best.action, best.best
 
 
@@ -364,7 +375,7 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
         if key is None:
             break
         if max_depth <= 1:
-            nxt = search.apply(state, key, reg.ranked(key, 1)[0][2])
+            nxt = search.apply(state, key, reg.ranked(key, 1)[0][-1])
             ok = search.reward(state, search.cost(state), nxt) > 0.0
         else:
             j, r = search.mcts_action(state, key, max_depth, iterations, rng, c_ucb)
