@@ -5,6 +5,7 @@ defaults:
   - /stage/voxelize: open3d
   - /stage/fill: carving
   - /stage/export: default
+  - /stage/reference: default
   - /stage/evaluate: default
 
 pipeline:
@@ -15,4 +16,5 @@ pipeline:
     - {name: voxelize}
     - {name: fill}
     - {name: export}
+    - {name: reference}
     - {name: evaluate}

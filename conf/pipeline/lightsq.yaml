@@ -12,6 +12,7 @@ defaults:
   - /stage/prune: residual
   - /stage/multiscale: grid_split
   - /stage/export: default
+  - /stage/reference: default
   - /stage/evaluate: default
 
 pipeline:
@@ -31,4 +32,5 @@ pipeline:
       outputs: {primitives: pruned_primitives}
     - {name: multiscale}
     - {name: export}
+    - {name: reference}
     - {name: evaluate}

@@ -5,6 +5,7 @@ defaults:
   - /stage/voxelize: open3d
   - /stage/fill: marching_primitives
   - /stage/export: default
+  - /stage/reference: default
   - /stage/evaluate: default
 
 pipeline:
@@ -13,4 +14,5 @@ pipeline:
     - {name: voxelize}
     - {name: fill}
     - {name: export}
+    - {name: reference}
     - {name: evaluate}

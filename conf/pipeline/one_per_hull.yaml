@@ -7,6 +7,7 @@ defaults:
   - /stage/merge: adaptive
   - /stage/block: default
   - /stage/export: default
+  - /stage/reference: default
   - /stage/evaluate: default
 
 pipeline:
@@ -19,4 +20,5 @@ pipeline:
     - name: block
       outputs: {block_primitives: primitives}
     - {name: export}
+    - {name: reference}
     - {name: evaluate}

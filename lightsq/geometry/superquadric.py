@@ -23,6 +23,8 @@ directions of a box-like superquadric it overestimates the depth by up to ~1.7x.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.special import betaln
 
@@ -184,7 +186,14 @@ def tessellate(shape, scale, rotation, translation, n_lat: int = 24, n_lon: int 
     z = az * se
     ring = np.stack([x, y, z], axis=-1).reshape(-1, 3)
     verts = np.vstack([[0.0, 0.0, -az], ring, [0.0, 0.0, az]])
-    south, north = 0, len(verts) - 1
+    world = verts @ np.asarray(rotation, dtype=np.float64).T + np.asarray(translation)
+    return world, _faces(n_lat, n_lon)
+
+
+@functools.lru_cache(maxsize=8)
+def _faces(n_lat: int, n_lon: int) -> np.ndarray:
+    """The (read-only) triangles of :func:`tessellate`: they depend on the resolution only."""
+    south, north = 0, 1 + (n_lat - 1) * n_lon
 
     def vid(i, j):
         return 1 + i * n_lon + (j % n_lon)
@@ -200,5 +209,5 @@ def tessellate(shape, scale, rotation, translation, n_lat: int = 24, n_lon: int 
     last = n_lat - 2
     faces.append(np.stack([vid(last, j), vid(last, j + 1), np.full(n_lon, north)], 1))
     faces = np.concatenate(faces).astype(np.int64)
-    world = verts @ np.asarray(rotation, dtype=np.float64).T + np.asarray(translation)
-    return world, faces
+    faces.flags.writeable = False
+    return faces

@@ -1,4 +1,4 @@
-"""``primitives.usda``: the abstraction as a USD stage (written with usd-core).
+"""``primitives.usda``: the abstraction as a USD stage, written as ``.usda`` text.
 
 Layout::
 
@@ -13,6 +13,10 @@ JSON, so its columns are the primitive's axes), ``lightsq:translation`` (double3
 input's units³). Points are baked in the input's coordinates (``world = center + scale·p``)
 with identity transforms, so the stage overlays the input mesh like ``primitives.glb``;
 the stage says ``upAxis = "Y"`` as glTF does, since the input's own up axis is unknown.
+
+The text is written directly rather than through usd-core's ``Sdf`` API: the layout is
+fixed and small, and loading usd-core costs ~0.25 s per process, which a rerun after a
+threshold change would pay every time. The tests open the result with usd-core.
 """
 
 from __future__ import annotations
@@ -41,39 +45,49 @@ def primitives_usda(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) 
     bytes
         UTF-8 ``.usda`` text; identical for identical input.
     """
-    from pxr import Gf, Sdf, Usd, UsdGeom, Vt  # imported here: usd-core takes ~0.4 s to load
-
     frame = abstraction.frame
     center = np.asarray(frame.center, dtype=np.float64)
     s = float(frame.scale)
-    stage = Usd.Stage.CreateInMemory()
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    root = UsdGeom.Xform.Define(stage, f"/{NAMESPACE}")
-    stage.SetDefaultPrim(root.GetPrim())
-
-    def attr(prim, name, kind, value):
-        prim.CreateAttribute(f"{NAMESPACE}:{name}", kind, custom=True).Set(value)
-
-    attr(root.GetPrim(), "frameCenter", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*center))
-    attr(root.GetPrim(), "frameScale", Sdf.ValueTypeNames.Double, s)
+    ns = NAMESPACE
+    out = ["#usda 1.0", "(", f'    defaultPrim = "{ns}"', '    upAxis = "Y"', ")", "",
+           f'def Xform "{ns}"', "{",
+           f"    custom double3 {ns}:frameCenter = {_tuple(center)}",
+           f"    custom double {ns}:frameScale = {_num(s)}"]
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
         v = (center + s * v).astype(np.float32)
-        mesh = UsdGeom.Mesh.Define(stage, f"/{NAMESPACE}/sq_{prim.id}_{prim.stage}")
-        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(v))
-        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(f), 3, dtype=np.int32)))
-        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(f.astype(np.int32).ravel()))
-        mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)  # counter-clockwise from outside
-        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-        mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, v.min(0))), Gf.Vec3f(*map(float, v.max(0)))]))
-        mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(*_colour(i)[:3])]))
-        p = mesh.GetPrim()
-        attr(p, "id", Sdf.ValueTypeNames.Int, int(prim.id))
-        attr(p, "shape", Sdf.ValueTypeNames.Double2, Gf.Vec2d(*prim.shape))
-        attr(p, "scale", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*prim.scale))
-        attr(p, "rotation", Sdf.ValueTypeNames.Matrix3d, Gf.Matrix3d(*np.ravel(prim.rotation)))
-        attr(p, "translation", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*prim.translation))
-        attr(p, "stage", Sdf.ValueTypeNames.Token, prim.stage)
-        attr(p, "category", Sdf.ValueTypeNames.Token, prim.category)
-        attr(p, "volume", Sdf.ValueTypeNames.Double, superquadric.volume(prim.shape, prim.scale) * s ** 3)
-    return stage.GetRootLayer().ExportToString().encode("utf-8")
+        rot = ", ".join(_tuple(row) for row in prim.rotation)
+        volume = superquadric.volume(prim.shape, prim.scale) * s ** 3
+        out += ["", f'    def Mesh "sq_{prim.id}_{prim.stage}"', "    {",
+                f"        float3[] extent = [{_points(np.stack([v.min(0), v.max(0)]))}]",
+                f"        int[] faceVertexCounts = [{', '.join(['3'] * len(f))}]",
+                f"        int[] faceVertexIndices = [{', '.join(map(str, f.ravel().tolist()))}]",
+                f'        custom token {ns}:category = "{prim.category}"',
+                f"        custom int {ns}:id = {int(prim.id)}",
+                f"        custom matrix3d {ns}:rotation = ( {rot} )",
+                f"        custom double3 {ns}:scale = {_tuple(prim.scale)}",
+                f"        custom double2 {ns}:shape = {_tuple(prim.shape)}",
+                f'        custom token {ns}:stage = "{prim.stage}"',
+                f"        custom double3 {ns}:translation = {_tuple(prim.translation)}",
+                f"        custom double {ns}:volume = {_num(volume)}",
+                '        uniform token orientation = "rightHanded"',   # counter-clockwise from outside
+                f"        point3f[] points = [{_points(v)}]",
+                f"        color3f[] primvars:displayColor = [{_tuple(_colour(i)[:3])}]",
+                '        uniform token subdivisionScheme = "none"',
+                "    }"]
+    out += ["}", ""]
+    return "\n".join(out).encode("utf-8")
+
+
+def _num(x) -> str:
+    """A double as the shortest text that reads back to the same value."""
+    return repr(float(x))
+
+
+def _tuple(values) -> str:
+    return "(" + ", ".join(_num(x) for x in values) + ")"
+
+
+def _points(v: np.ndarray) -> str:
+    """float32 points; 9 significant digits read back to the same float32."""
+    return ", ".join(f"({x:.9g}, {y:.9g}, {z:.9g})" for x, y, z in v.tolist())

@@ -22,6 +22,7 @@ evaluation frame.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,10 +43,33 @@ N_POINTS_CD = 10000
 N_POINTS_EMD = 2000
 
 __all__ = [
-    "chamfer_distance", "coverage_counts", "earth_movers_distance", "evaluate",
+    "Reference", "chamfer_distance", "coverage_counts", "earth_movers_distance", "evaluate",
     "fibonacci_directions", "mask_iou", "overlap_rate", "tessellate_all", "union_mask",
-    "visible_hits", "visible_surface_points", "voxel_iou",
+    "reference_samples", "score", "visible_hits", "visible_surface_points", "voxel_iou",
 ]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The input's side of the protocol, which no primitive changes (computed once).
+
+    ``points`` are the input's visible surface samples in the evaluation frame
+    ``y = (x - center) / half``.
+    """
+
+    points: np.ndarray
+    center: np.ndarray
+    half: float
+
+
+def reference_samples(mesh, seed: int = 0) -> Reference:
+    """The evaluation frame of ``mesh`` (bbox centre, half its longest side) and its
+    ``N_POINTS_CD`` visible surface samples there."""
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    c, h = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+    pts = visible_surface_points((v - c) / h, mesh.faces, n_points=N_POINTS_CD, seed=seed)
+    return Reference(points=pts, center=c, half=h)
 
 
 def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], frame: Frame,
@@ -72,6 +96,13 @@ def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], fra
         ``{"N": int, "iou": float, "overlap_rate": float, "cd": float, "emd": float}``.
         With no primitives, ``cd`` and ``emd`` are ``inf``.
     """
+    return score(reference_samples(mesh, seed), mesh_inside, primitives, frame, grid, seed)
+
+
+def score(reference: Reference, mesh_inside: np.ndarray, primitives: Sequence[Primitive],
+          frame: Frame, grid: Grid, seed: int = 0) -> dict:
+    """:func:`evaluate` with the input's side already sampled (:func:`reference_samples`
+    with the same ``seed``)."""
     primitives = list(primitives)
     mesh_inside = np.asarray(mesh_inside, dtype=bool)
     if mesh_inside.shape != grid.shape:
@@ -79,17 +110,14 @@ def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], fra
     counts = coverage_counts(primitives, grid)
     out = {"N": len(primitives), "iou": mask_iou(mesh_inside, counts > 0),
            "overlap_rate": overlap_rate(counts)}
-
-    v = np.asarray(mesh.vertices, dtype=np.float64)
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    c, h = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
     pv, pf = tessellate_all(primitives)
     if len(pf) == 0:
         out.update(cd=float("inf"), emd=float("inf"))
         return out
     # Normalized p -> input x = center + scale p -> evaluation frame (x - c) / h.
+    c, h = reference.center, reference.half
     pv = (np.asarray(frame.center) - c) / h + (float(frame.scale) / h) * pv
-    a = visible_surface_points((v - c) / h, mesh.faces, n_points=N_POINTS_CD, seed=seed)
+    a = reference.points
     b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
     out["cd"] = chamfer_distance(a, b)
     out["emd"] = earth_movers_distance(a, b, n=N_POINTS_EMD, seed=seed)

@@ -1,4 +1,9 @@
-"""evaluate: N, voxel IoU, overlap rate, CD and EMD (§4; protocol in lightsq.metrics)."""
+"""evaluate: N, voxel IoU, overlap rate, CD and EMD (§4; protocol in lightsq.metrics).
+
+Two nodes: ``reference`` samples the input's visible surface once (it depends on the mesh
+alone, so a rerun after a change downstream of voxelize finds it cached), ``evaluate``
+scores the primitives against it.
+"""
 
 from __future__ import annotations
 
@@ -6,21 +11,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..metrics import evaluate
+from ..metrics import reference_samples, score
 from ..pipeline import Stage
 from . import keys
 
 
 @dataclass(frozen=True)
-class Evaluate(Stage):
-    """Metrics of the primitives against the input mesh; interior voxels come from the SDF."""
+class Reference(Stage):
+    """The input's visible surface samples in the evaluation frame."""
 
-    inputs = (keys.MESH, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES)
-    outputs = (keys.METRICS,)
+    inputs = (keys.MESH,)
+    outputs = (keys.REFERENCE,)
     version = 1
 
     seed: int = 0
 
-    def __call__(self, mesh, sdf, grid, frame, primitives):
-        return {"metrics": evaluate(mesh, np.asarray(sdf) < 0, tuple(primitives), frame, grid,
-                                    seed=self.seed)}
+    def __call__(self, mesh):
+        return {"reference": reference_samples(mesh, seed=self.seed)}
+
+
+@dataclass(frozen=True)
+class Evaluate(Stage):
+    """Metrics of the primitives against the input; interior voxels come from the SDF."""
+
+    inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES)
+    outputs = (keys.METRICS,)
+    version = 2
+
+    seed: int = 0
+
+    def __call__(self, reference, sdf, grid, frame, primitives):
+        return {"metrics": score(reference, np.asarray(sdf) < 0, tuple(primitives), frame, grid,
+                                 seed=self.seed)}

@@ -7,6 +7,7 @@ import numpy as np
 from ..geometry.grid import Grid
 from ..io.mesh import Mesh, SourceFile
 from ..pipeline import Key
+from ..metrics import Reference
 from ..primitives import Frame
 from .history import FillHistory, PartGraph
 
@@ -22,6 +23,7 @@ OWNER = Key("owner", np.ndarray, "(r,r,r) int32: primitive that last carved each
 FILL_HISTORY = Key("fill_history", FillHistory, "per fill attempt: inscribed sphere, carvers")
 FILES = Key("files", dict, "output file name -> bytes")
 METRICS = Key("metrics", dict, "evaluation metrics")
+REFERENCE = Key("reference", Reference, "the input's visible surface samples (evaluation frame)")
 PLANES = Key("planes", tuple, "candidate cutting planes (slices.Plane), best first")
 PARTS = Key("parts", np.ndarray, "(r,r,r) int32 part label per voxel, -1 outside")
 PART_GRAPH = Key("part_graph", PartGraph, "adjacency of the parts with merge scores")

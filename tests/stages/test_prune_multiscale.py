@@ -32,7 +32,7 @@ def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path
     # Huge thresholds drop every fill primitive but never a block/regrow one.
     assert [p.stage for p in pruned.abstraction.primitives] == [p.stage for p in structural]
     # Only prune and what follows it reran.
-    assert set(pruned.metrics["cache_hits"]) >= {"voxelize", "convex_split", "fill"}
+    assert set(pruned.metrics["cache_hits"]) >= {"voxelize", "convex_split", "fill", "reference"}
     assert "prune" not in pruned.metrics["cache_hits"]
     assert {p.category for p in every} <= {"main", "connector", "offcut"}
 
@@ -42,7 +42,7 @@ def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, t
     base = _job(path, tmp_path)
     refined = _job(path, tmp_path, "stage.multiscale.targets=[0]")
     upstream = {"voxelize", "slice_planes", "convex_split", "merge", "block", "regrow",
-                "fill", "prune"}
+                "fill", "prune", "reference"}
     assert set(refined.metrics["cache_hits"]) == upstream
     before, after = base.abstraction.primitives, refined.abstraction.primitives
     assert [p.stage for p in after].count("multiscale") >= 1

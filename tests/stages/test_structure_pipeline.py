@@ -50,9 +50,10 @@ def test_fill_or_merge_change_does_not_rerun_voxelize_or_slices(shape_file, tmp_
     assert first.metrics["cache_hits"] == []
     fill = _job(path, "lightsq", tmp_path / "cache", "stage.fill.min_new_voxels=25")
     assert set(fill.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split",
-                                               "merge", "block", "regrow"}
+                                               "merge", "block", "regrow", "reference"}
     merge = _job(path, "lightsq", tmp_path / "cache", "stage.merge.threshold=0.75")
-    assert set(merge.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split"}
+    assert set(merge.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split",
+                                                "reference"}
     again = _job(path, "lightsq", tmp_path / "cache")
     assert set(again.metrics["cache_hits"]) == set(again.metrics["seconds"])
 
