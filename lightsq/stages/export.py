@@ -25,7 +25,7 @@ class Export(Stage):
 
     inputs = (keys.PRIMITIVES, keys.FRAME, keys.MESH, keys.SOURCE)
     outputs = (keys.FILES,)
-    version = 3
+    version = 4  # 4: primitives.usda written as text
 
     n_lat: int = 24
     n_lon: int = 48
