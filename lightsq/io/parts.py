@@ -89,9 +89,13 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
     owner = np.full(len(p), -1, dtype=np.int64)
     best = np.full(len(p), np.inf)
     for k, prim in enumerate(abstraction.primitives):
-        phi = superquadric.radial_sdf(p, *prim.params())
-        closer = phi < best
-        owner[closer], best[closer] = k, phi[closer]
+        # The surface lies in the primitive's box, so phi = |p - t| - r_surface >=
+        # |p - t| - |a|: faces that bound says it cannot win are skipped (same result).
+        bound = np.linalg.norm(p - prim.t, axis=1) - float(np.linalg.norm(prim.a))
+        cand = np.flatnonzero(bound < best)
+        phi = superquadric.radial_sdf(p[cand], *prim.params())
+        closer = phi < best[cand]
+        owner[cand[closer]], best[cand[closer]] = k, phi[closer]
     return owner, best * float(abstraction.frame.scale)
 
 
