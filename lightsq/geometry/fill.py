@@ -39,6 +39,10 @@ class FillConfig:
     min_precision: float = 0.7  # share of its covered voxels that were still interior
     min_volume_ratio: float = 0.5  # covered voxel volume / analytic volume
     max_attempts: int = 400
+    #: Stop after this many rejected fits in a row (``None``: never). A rejected fit skips
+    #: only its inscribed ball, so a long sliver the fit cannot follow is revisited ball
+    #: by ball; a finer grid (multiscale) resolves many such slivers along a rough surface.
+    max_failures: int | None = None
     #: Moments for the initial guess come from the component's voxels this close to its
     #: deepest point (normalized units); ``None``: ``2 r + 2 V`` (a local patch of a big
     #: component); ``inf``: the whole component (regions already near-convex).
@@ -122,7 +126,10 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     V = grid.voxel
     prims, attempts = [], []
     main = set(range(start_index))  # earlier stages' primitives are main (§3.4)
+    failures = 0
     while len(prims) < cfg.max_primitives and len(attempts) < cfg.max_attempts:
+        if cfg.max_failures is not None and failures >= cfg.max_failures:
+            break
         comp = _next_component(carved, skip, cfg, V)
         if comp is None:
             break
@@ -142,6 +149,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
                 state, ok = init, True
         attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,
                                 untouched, carvers, pruned, category))
+        failures = 0 if ok or pruned else failures + 1
         if ok:
             params = state.params()
             carve_into(carved, grid, params, owner, index)

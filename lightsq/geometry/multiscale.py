@@ -9,6 +9,16 @@ primitives are carved out of it (Eq. 6), so refined primitives neither leave the
 nor enter their neighbours; it is split evenly along each axis and every partition is
 filled with the carving fill. The results map back through ``g``.
 
+Which partition count? The paper splits evenly "along each axis". On a region that one
+superquadric already fits well (a large smooth part), fitting the partitions separately
+can cover it *worse* than the primitive it replaces, while on an irregular region it
+helps. :func:`refine_region` therefore fits each candidate of ``splits`` (default: 2;
+1, the region refitted whole at the finer resolution and its residual filled; 0, the
+original kept and the residual filled around it, "block-stacking" as in the paper's
+Fig. 9) and keeps the candidate with the best IoU inside the region at that resolution;
+when none beats the original primitive there, the original stays. A refinement so never
+makes a region worse than it was, as measured at the resolution it was refined at.
+
 Local fit quality (:func:`local_errors`) picks the worst primitives for ``auto`` targets.
 """
 
@@ -43,36 +53,51 @@ def from_region(params, frame_params, L: float):
     return (np.asarray(s), np.asarray(a) * L, R0 @ np.asarray(R), R0 @ (np.asarray(t) * L) + t0)
 
 
-def region_field(target, others, sdf_at, delta: float, resolution: int):
-    """The target's region at ``resolution^3``: SDF (in region units) and the grid.
+class Region:
+    """The target's region sampled at ``resolution^3`` in its own frame (Eq. 8).
 
-    Parameters
+    Attributes
     ----------
-    target : (shape, scale, rotation, translation)
-        In the normalized frame.
-    others : list of primitives (same form) to carve out.
-    sdf_at : callable
-        ``sdf_at(points (n, 3)) -> (n,)`` the shape's SDF at normalized points, from the mesh.
-
-    Returns
-    -------
     field : (r, r, r) float32
         Mesh SDF divided by ``L``, exterior outside ``theta~`` and inside the others.
     grid : Grid
         Over the region's unit cube.
     L : float
+        Region half-size in normalized units.
+    scales : (3,) float
+        The dilated primitive's scales in region units.
+    mask : (r^3,) bool
+        Voxels inside ``theta~`` and outside every other primitive: where IoU is measured.
     """
-    L, dil = region_frame(target, delta)
-    grid = Grid(int(resolution))
-    u = grid.centers()
-    p = target[3] + (L * u) @ np.asarray(target[2]).T
-    field = (np.asarray(sdf_at(p), dtype=np.float64) / L)
-    # Eq. (8): only points inside the axis-aligned dilated primitive belong to the region.
-    inside_dil = sq.radial_sdf(u, target[0], dil / L, np.eye(3), np.zeros(3))
-    field = np.maximum(field, inside_dil).astype(np.float32).reshape(grid.shape)
-    for other in others:
-        carve_into(field, grid, to_region(other, target, L))
-    return field, grid, L
+
+    def __init__(self, target, others, sdf_at, delta: float, resolution: int):
+        L, dil = region_frame(target, delta)
+        grid = Grid(int(resolution))
+        u = grid.centers()
+        p = target[3] + (L * u) @ np.asarray(target[2]).T
+        field = np.asarray(sdf_at(p), dtype=np.float64) / L
+        # Eq. (8): only points inside the axis-aligned dilated primitive belong to the region.
+        inside_dil = sq.radial_sdf(u, target[0], dil / L, np.eye(3), np.zeros(3))
+        field = np.maximum(field, inside_dil).astype(np.float32).reshape(grid.shape)
+        mask = inside_dil <= 0
+        for other in others:
+            local = to_region(other, target, L)
+            carve_into(field, grid, local)
+            mask &= ~sq.inside(u, *local)
+        self.target, self.field, self.grid, self.L = target, field, grid, L
+        self.scales, self.mask = dil / L, mask
+
+    def iou(self, primitives) -> float:
+        """IoU of the primitives' union and the shape inside the region (normalized-frame
+        primitives; the target itself before refinement, its replacements after)."""
+        u = self.grid.centers()
+        shape_in = (self.field.reshape(-1) < 0) & self.mask
+        cover = np.zeros(len(u), dtype=bool)
+        for p in primitives:
+            cover |= sq.inside(u, *to_region(p, self.target, self.L))
+        cover &= self.mask
+        union = np.count_nonzero(shape_in | cover)
+        return float(np.count_nonzero(shape_in & cover) / union) if union else 1.0
 
 
 def split_counts(scales: np.ndarray, splits: int, min_ratio: float) -> list[int]:
@@ -101,43 +126,50 @@ def partition_labels(field: np.ndarray, grid: Grid, scales_u: np.ndarray, counts
     return np.where(field < 0, idx, -1).astype(np.int32)
 
 
-def refine(target, others, sdf_at, cfg: FillConfig, delta: float, resolution: int,
-           splits: int, min_ratio: float = 0.5):
-    """Refined primitives replacing ``target``, in the normalized frame.
+def fit_partitions(region: Region, cfg: FillConfig, splits: int, min_ratio: float = 0.5):
+    """The region's superquadrics for one partition count, in the normalized frame.
 
     The partitions are fitted as Light-SQ fits convex parts (§3.3.2): one superquadric
     per partition on its own SDF (block), each refitted against the region carved by the
     others so the partition cuts do not become seams (regrow), then the carving fill of
     what is left.
     """
-    field, grid, L = region_field(target, others, sdf_at, delta, resolution)
-    _, dil = region_frame(target, delta)
-    labels = partition_labels(field, grid, dil / L, split_counts(dil, splits, min_ratio))
-    block, _ = block_fit(labels, field, grid, cfg.fit, cfg.min_new_voxels)
-    params, _, carved, owner = regrow(block, field, grid, cfg.fit, cfg.min_new_voxels)
-    rest = carving_fill(carved, grid, cfg, owner=owner, start_index=len(params))
-    return [from_region(p, target, L) for p in list(params) + list(rest.primitives)]
+    counts = split_counts(region.scales * region.L, splits, min_ratio)
+    labels = partition_labels(region.field, region.grid, region.scales, counts)
+    block, _ = block_fit(labels, region.field, region.grid, cfg.fit, cfg.min_new_voxels)
+    params, _, carved, owner = regrow(block, region.field, region.grid, cfg.fit,
+                                      cfg.min_new_voxels)
+    rest = carving_fill(carved, region.grid, cfg, owner=owner, start_index=len(params))
+    return [from_region(p, region.target, region.L)
+            for p in list(params) + list(rest.primitives)]
 
 
-def local_iou(target_region_prims, target, others, sdf_at, delta: float, resolution: int):
-    """IoU inside the target's region (minus the other primitives) at ``resolution^3``.
+def stack(region: Region, cfg: FillConfig):
+    """The target kept, and the carving fill of what it leaves in the region at the finer
+    resolution stacked onto it (the paper's "block-stacking fashion", Fig. 9)."""
+    carved = np.array(region.field, dtype=np.float32, copy=True)
+    owner = np.full(region.grid.shape, -1, np.int32)
+    carve_into(carved, region.grid, to_region(region.target, region.target, region.L), owner, 0)
+    rest = carving_fill(carved, region.grid, cfg, owner=owner, start_index=1)
+    return [region.target] + [from_region(p, region.target, region.L) for p in rest.primitives]
 
-    ``target_region_prims`` are the primitives that now cover the region (the target
-    itself before refinement, its replacements after).
+
+def refine_region(region: Region, cfg: FillConfig, splits=(2, 1, 0), min_ratio: float = 0.5):
+    """The best refinement of the region's target: ``(primitives, iou_before, iou_after)``.
+
+    Each partition count ``n`` in ``splits`` is fitted (:func:`fit_partitions`; ``n = 0``
+    is :func:`stack`); the candidate with the highest :meth:`Region.iou` wins if it beats
+    the target's own, otherwise the target stays (``primitives == [target]``).
     """
-    field, grid, L = region_field(target, others, sdf_at, delta, resolution)
-    u = grid.centers()
-    L_, dil = region_frame(target, delta)
-    region = sq.radial_sdf(u, target[0], dil / L, np.eye(3), np.zeros(3)) <= 0
-    for o in others:
-        region &= ~sq.inside(u, *to_region(o, target, L))
-    shape_in = (field.reshape(-1) < 0) & region
-    cover = np.zeros(len(u), dtype=bool)
-    for p in target_region_prims:
-        cover |= sq.inside(u, *to_region(p, target, L))
-    cover &= region
-    union = np.count_nonzero(shape_in | cover)
-    return float(np.count_nonzero(shape_in & cover) / union) if union else 1.0
+    before = region.iou([region.target])
+    best, best_iou = [region.target], before
+    for n in splits:
+        cand = stack(region, cfg) if int(n) == 0 else fit_partitions(region, cfg, int(n),
+                                                                      min_ratio)
+        iou = region.iou(cand)
+        if cand and iou > best_iou:
+            best, best_iou = cand, iou
+    return best, before, best_iou
 
 
 def local_errors(primitives, sdf: np.ndarray, grid: Grid) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,12 +11,14 @@ from threadpoolctl import threadpool_limits
 
 from ..errors import ConfigError
 from ..geometry.meshsdf import MeshSDF
-from ..geometry.multiscale import local_errors, refine
+from ..geometry.multiscale import Region, local_errors, refine_region
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
 from .fitparams import FitParams
 from ..geometry.fill import FillConfig
+
+log = logging.getLogger("lightsq.stages")
 
 
 @dataclass(frozen=True)
@@ -25,12 +28,14 @@ class GridSplit(FitParams, Stage):
     ``targets``: a list of primitive ids (those of the run's ``primitives.json`` before
     refinement), ``"auto"`` for the ``k`` primitives with the largest local misfit, or
     empty for no refinement. ``delta`` dilates the region (normalized units); the region
-    is sampled at ``resolution^3`` from the mesh and split ``splits`` times per axis.
+    is sampled at ``resolution^3`` from the mesh; each partition count of ``splits`` (per
+    axis) is fitted and the best by IoU inside the region replaces the target, which
+    stays when no candidate beats it (:func:`~lightsq.geometry.multiscale.refine_region`).
     """
 
     inputs = (keys.PRUNED_PRIMITIVES, keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 3
+    version = 4  # 4: candidate partition counts, the original kept unless beaten
 
     w: float = 0.1  # Eq. (5) prior for the finer fits (see conf/stage/multiscale)
     targets: object = field(default_factory=list)
@@ -38,12 +43,13 @@ class GridSplit(FitParams, Stage):
     delta: float = 0.04
     voxel_factor: float = 2.0
     max_resolution: int = 128
-    splits: int = 2
+    splits: object = (2, 1, 0)
     split_min_ratio: float = 0.5
     sign_rays: int = 3
     min_component_voxels: int = 8
     min_radius: float = 0.5
     min_new_voxels: int = 4
+    max_failures: int = 10
 
     def chosen(self, prims, sdf, grid) -> list[int]:
         if self.targets in ("auto", ["auto"]):
@@ -68,20 +74,38 @@ class GridSplit(FitParams, Stage):
         if not chosen:
             return {"primitives": prims}
         sdf_at = MeshSDF(frame.to_normalized(mesh.vertices), mesh.faces, self.sign_rays)
-        f = self.voxel_factor
-        cfg = FillConfig(fit=self.fit_config(), min_radius=self.min_radius * f,
-                         min_component_voxels=int(self.min_component_voxels * f ** 3),
-                         min_new_voxels=int(self.min_new_voxels * f ** 3), init_reach=np.inf)
+        cfg = self.fill_config()
         out = []
         with threadpool_limits(1):
             for p in prims:
                 if p.id not in chosen:
                     out.append(dataclasses.replace(p, id=len(out)))
                     continue
-                others = [q.params() for q in prims if q.id != p.id]
-                res = self.resolution_for(p, grid)
-                for params in refine(p.params(), others, sdf_at, cfg, self.delta, res,
-                                     self.splits, self.split_min_ratio):
+                region = self.region(p, prims, sdf_at, grid)
+                new, before, after = refine_region(region, cfg, self.split_options(),
+                                                   self.split_min_ratio)
+                log.info("multiscale: primitive %d: local IoU %.3f -> %.3f (%s)", p.id, before,
+                         after, f"{len(new)} primitives" if after > before else "kept")
+                if after <= before:
+                    out.append(dataclasses.replace(p, id=len(out)))
+                    continue
+                for params in new:
                     out.append(Primitive.make(len(out), *params, stage="multiscale",
                                               category=p.category))
         return {"primitives": tuple(out)}
+
+    def split_options(self) -> tuple[int, ...]:
+        opts = self.splits if isinstance(self.splits, (list, tuple)) else (self.splits,)
+        return tuple(int(n) for n in opts)
+
+    def fill_config(self) -> FillConfig:
+        """The region's fill: the stage's sizes (main-grid voxels) on the finer grid."""
+        f = self.voxel_factor
+        return FillConfig(fit=self.fit_config(), min_radius=self.min_radius * f,
+                          min_component_voxels=int(self.min_component_voxels * f ** 3),
+                          min_new_voxels=int(self.min_new_voxels * f ** 3), init_reach=np.inf,
+                          max_failures=self.max_failures)
+
+    def region(self, prim, prims, sdf_at, grid) -> Region:
+        others = [q.params() for q in prims if q.id != prim.id]
+        return Region(prim.params(), others, sdf_at, self.delta, self.resolution_for(prim, grid))

@@ -52,3 +52,17 @@ def test_carving_keeps_overlap_low_and_records_history():
     owned = set(np.unique(res.owner[res.owner >= 0]).tolist())
     assert owned == set(range(len(res.primitives)))
     assert np.array_equal(sdf, _field(grid, parts))  # the input is not modified
+
+
+def test_max_failures_stops_after_that_many_rejected_fits_in_a_row():
+    grid = Grid(32)
+    balls = [(np.array([1.0, 1.0]), np.full(3, 0.18), np.eye(3), np.array([x, y, 0.0]))
+             for x in (-0.5, 0.5) for y in (-0.5, 0.5)]
+    sdf = _field(grid, balls)
+    never = dict(min_new_voxels=10**6)  # no fit covers that much: every one is rejected
+    free = carving_fill(sdf, grid, FillConfig(**never))
+    capped = carving_fill(sdf, grid, FillConfig(max_failures=2, **never))
+    assert len(free.attempts) >= 4 and not any(a.accepted for a in free.attempts)
+    assert len(capped.attempts) == 2
+    # Accepted fits reset the count: with normal settings the cap changes nothing here.
+    assert len(carving_fill(sdf, grid, FillConfig(max_failures=1)).primitives) == 4

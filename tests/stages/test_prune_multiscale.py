@@ -10,7 +10,7 @@ from lightsq.geometry import superquadric as sq
 from lightsq.geometry.fill import FillConfig
 from lightsq.geometry.fit import FitConfig
 from lightsq.geometry.meshsdf import MeshSDF
-from lightsq.geometry.multiscale import local_iou, refine
+from lightsq.geometry.multiscale import Region, fit_partitions, refine_region, stack
 from lightsq import shapes
 
 FAST = ["stage.voxelize.resolution=64"]
@@ -66,9 +66,28 @@ def test_refining_a_poor_primitive_covers_its_region_better(shape_file):
     box = (np.array([0.3, 0.3]), (hi - lo) / 2 * 0.9, np.eye(3), (hi + lo) / 2)
     cfg = FillConfig(fit=FitConfig(w=0.1), min_component_voxels=60, min_radius=1.0,
                      min_new_voxels=30, init_reach=np.inf)
-    new = refine(box, [], sdf_at, cfg, delta=0.04, resolution=48, splits=2)
+    region = Region(box, [], sdf_at, delta=0.04, resolution=48)
+    new = fit_partitions(region, cfg, splits=2)
     assert len(new) >= 2
-    before = local_iou([box], box, [], sdf_at, 0.04, 48)
-    after = local_iou(new, box, [], sdf_at, 0.04, 48)
+    before, after = region.iou([box]), region.iou(new)
     assert after > before + 0.1
+    best, b0, b1 = refine_region(region, cfg, splits=(2, 1))
+    assert b0 == before and b1 >= after and region.iou(best) == b1
+    # Stacking keeps the target and only adds what covers its leftovers.
+    stacked = stack(region, cfg)
+    assert stacked[0] is box and region.iou(stacked) >= before
     assert all(np.all(np.isfinite(p[1])) and sq.volume(p[0], p[1]) > 0 for p in new)
+
+
+def test_a_refinement_that_does_not_help_keeps_the_target():
+    # A sphere fitted by the exact sphere: no partition count covers its region better.
+    v, f = shapes.union_mesh([shapes.part([1, 1], [0.5, 0.5, 0.5], [0, 0, 0])], resolution=64)
+    scale = float(np.max(v.max(0) - v.min(0))) / 2 / 0.96
+    sdf_at = MeshSDF((v - (v.max(0) + v.min(0)) / 2) / scale, f)
+    ball = (np.array([1.0, 1.0]), np.full(3, 0.96), np.eye(3), np.zeros(3))
+    cfg = FillConfig(fit=FitConfig(w=0.1), min_component_voxels=60, min_radius=1.0,
+                     min_new_voxels=30, init_reach=np.inf, max_failures=5)
+    region = Region(ball, [], sdf_at, delta=0.04, resolution=40)
+    best, before, after = refine_region(region, cfg, splits=(2,))
+    assert after >= before > 0.95
+    assert (len(best) == 1 and best[0] is ball) == (after == before)
