@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 
 from hydra.utils import instantiate
+from threadpoolctl import threadpool_limits
 
 from ..api import load_config
 from ..app import run_job
@@ -39,8 +40,9 @@ def measure(mesh_path: str, k: int, overrides=()) -> dict:
     rows = []
     for t in targets:
         region = stage.region(before.primitives[t], before.primitives, sdf_at, grid)
-        _, iou_before, iou_after = refine_region(region, stage.fill_config(),
-                                                 stage.split_options(), stage.split_min_ratio)
+        with threadpool_limits(1):  # as the stage runs it
+            _, iou_before, iou_after = refine_region(region, stage.fill_config(),
+                                                     stage.split_options(), stage.split_min_ratio)
         rows.append((t, iou_before, iou_after))
     return {"mesh": mesh_path, "targets": rows, "before": base.metrics,
             "after": refined.metrics}

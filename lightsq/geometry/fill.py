@@ -149,7 +149,8 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
                 state, ok = init, True
         attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,
                                 untouched, carvers, pruned, category))
-        failures = 0 if ok or pruned else failures + 1
+        if not pruned:  # a candidate pruning skipped was never fitted: neutral
+            failures = 0 if ok else failures + 1
         if ok:
             params = state.params()
             carve_into(carved, grid, params, owner, index)

@@ -310,7 +310,7 @@ class _Search:
         top = max(c.best for c in root.children)
         tied = [c for c in root.children if c.best >= top - 1e-9]
         best = max(tied, key=lambda c: (self.P.largest(key, c.action), c.visits, -c.action))
-        return best.action, best.best
+        return best.action, top
 
 
 class _Node:

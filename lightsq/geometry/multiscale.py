@@ -17,7 +17,8 @@ helps. :func:`refine_region` therefore fits each candidate of ``splits`` (defaul
 original kept and the residual filled around it, "block-stacking" as in the paper's
 Fig. 9) and keeps the candidate with the best IoU inside the region at that resolution;
 when none beats the original primitive there, the original stays. A refinement so never
-makes a region worse than it was, as measured at the resolution it was refined at.
+makes a region's IoU worse at the resolution it was refined at (coverage spilling out of
+the region or into a neighbour counts against a candidate).
 
 Local fit quality (:func:`local_errors`) picks the worst primitives for ``auto`` targets.
 """
@@ -89,13 +90,17 @@ class Region:
 
     def iou(self, primitives) -> float:
         """IoU of the primitives' union and the shape inside the region (normalized-frame
-        primitives; the target itself before refinement, its replacements after)."""
+        primitives; the target itself before refinement, its replacements after).
+
+        The shape counts inside :attr:`mask` only (the rest belongs to other primitives),
+        but coverage anywhere in the region's cube counts: a candidate that spills out of
+        the dilated primitive or into a neighbour pays for it as false positives.
+        """
         u = self.grid.centers()
         shape_in = (self.field.reshape(-1) < 0) & self.mask
         cover = np.zeros(len(u), dtype=bool)
         for p in primitives:
             cover |= sq.inside(u, *to_region(p, self.target, self.L))
-        cover &= self.mask
         union = np.count_nonzero(shape_in | cover)
         return float(np.count_nonzero(shape_in & cover) / union) if union else 1.0
 

@@ -54,12 +54,14 @@ class Reference:
     """The input's side of the protocol, which no primitive changes (computed once).
 
     ``points`` are the input's visible surface samples in the evaluation frame
-    ``y = (x - center) / half``.
+    ``y = (x - center) / half``, drawn with ``seed``; :func:`score` seeds the primitives'
+    side from it too, so one seed governs a whole evaluation.
     """
 
     points: np.ndarray
     center: np.ndarray
     half: float
+    seed: int = 0
 
 
 def reference_samples(mesh, seed: int = 0) -> Reference:
@@ -69,7 +71,7 @@ def reference_samples(mesh, seed: int = 0) -> Reference:
     lo, hi = v.min(axis=0), v.max(axis=0)
     c, h = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
     pts = visible_surface_points((v - c) / h, mesh.faces, n_points=N_POINTS_CD, seed=seed)
-    return Reference(points=pts, center=c, half=h)
+    return Reference(points=pts, center=c, half=h, seed=int(seed))
 
 
 def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], frame: Frame,
@@ -96,13 +98,13 @@ def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], fra
         ``{"N": int, "iou": float, "overlap_rate": float, "cd": float, "emd": float}``.
         With no primitives, ``cd`` and ``emd`` are ``inf``.
     """
-    return score(reference_samples(mesh, seed), mesh_inside, primitives, frame, grid, seed)
+    return score(reference_samples(mesh, seed), mesh_inside, primitives, frame, grid)
 
 
 def score(reference: Reference, mesh_inside: np.ndarray, primitives: Sequence[Primitive],
-          frame: Frame, grid: Grid, seed: int = 0) -> dict:
-    """:func:`evaluate` with the input's side already sampled (:func:`reference_samples`
-    with the same ``seed``)."""
+          frame: Frame, grid: Grid) -> dict:
+    """:func:`evaluate` with the input's side already sampled (:func:`reference_samples`)."""
+    seed = reference.seed
     primitives = list(primitives)
     mesh_inside = np.asarray(mesh_inside, dtype=bool)
     if mesh_inside.shape != grid.shape:

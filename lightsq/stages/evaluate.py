@@ -18,11 +18,12 @@ from . import keys
 
 @dataclass(frozen=True)
 class Reference(Stage):
-    """The input's visible surface samples in the evaluation frame."""
+    """The input's visible surface samples in the evaluation frame (``seed`` seeds the
+    whole evaluation: :func:`~lightsq.metrics.score` reads it from the reference)."""
 
     inputs = (keys.MESH,)
     outputs = (keys.REFERENCE,)
-    version = 1
+    version = 2
 
     seed: int = 0
 
@@ -36,10 +37,7 @@ class Evaluate(Stage):
 
     inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES)
     outputs = (keys.METRICS,)
-    version = 2
-
-    seed: int = 0
+    version = 3  # 3: the reference's seed seeds the primitives' side too
 
     def __call__(self, reference, sdf, grid, frame, primitives):
-        return {"metrics": score(reference, np.asarray(sdf) < 0, tuple(primitives), frame, grid,
-                                 seed=self.seed)}
+        return {"metrics": score(reference, np.asarray(sdf) < 0, tuple(primitives), frame, grid)}

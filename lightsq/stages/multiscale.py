@@ -31,11 +31,12 @@ class GridSplit(FitParams, Stage):
     is sampled at ``resolution^3`` from the mesh; each partition count of ``splits`` (per
     axis) is fitted and the best by IoU inside the region replaces the target, which
     stays when no candidate beats it (:func:`~lightsq.geometry.multiscale.refine_region`).
+    Either way a target's result is tagged ``stage: multiscale``.
     """
 
     inputs = (keys.PRUNED_PRIMITIVES, keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 4  # 4: candidate partition counts, the original kept unless beaten
+    version = 5  # 5: candidates scored with their spill; a kept target is tagged too
 
     w: float = 0.1  # Eq. (5) prior for the finer fits (see conf/stage/multiscale)
     targets: object = field(default_factory=list)
@@ -86,9 +87,8 @@ class GridSplit(FitParams, Stage):
                                                    self.split_min_ratio)
                 log.info("multiscale: primitive %d: local IoU %.3f -> %.3f (%s)", p.id, before,
                          after, f"{len(new)} primitives" if after > before else "kept")
-                if after <= before:
-                    out.append(dataclasses.replace(p, id=len(out)))
-                    continue
+                # A target nothing beats comes back as itself (``new == [target]``), tagged
+                # like every target's result so ids stay in step (``viewer.runs.target_id``).
                 for params in new:
                     out.append(Primitive.make(len(out), *params, stage="multiscale",
                                               category=p.category))

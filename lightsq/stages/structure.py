@@ -61,7 +61,7 @@ class MCTSSplit(Stage):
 
     inputs = (keys.SDF, keys.GRID, keys.PLANES)
     outputs = (keys.PARTS,)
-    version = 2  # 2: equally good cuts keep the larger piece
+    version = 3  # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top one
 
     threshold: float = 0.05
     max_depth: int = 3
