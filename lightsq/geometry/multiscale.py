@@ -32,6 +32,7 @@ from .blocks import block_fit, regrow
 from .carve import carve_into
 from .fill import FillConfig, carving_fill
 from .grid import Grid
+from .occupancy import union_inside
 
 
 def region_frame(params, delta: float):
@@ -80,13 +81,12 @@ class Region:
         # Eq. (8): only points inside the axis-aligned dilated primitive belong to the region.
         inside_dil = sq.radial_sdf(u, target[0], dil / L, np.eye(3), np.zeros(3))
         field = np.maximum(field, inside_dil).astype(np.float32).reshape(grid.shape)
-        mask = inside_dil <= 0
-        for other in others:
-            local = to_region(other, target, L)
-            carve_into(field, grid, local)
-            mask &= ~sq.inside(u, *local)
+        local = [to_region(other, target, L) for other in others]
+        for o in local:
+            carve_into(field, grid, o)
         self.target, self.field, self.grid, self.L = target, field, grid, L
-        self.scales, self.mask = dil / L, mask
+        self.scales = dil / L
+        self.mask = (inside_dil <= 0) & ~union_inside(local, grid).reshape(-1)
 
     def iou(self, primitives) -> float:
         """IoU of the primitives' union and the shape inside the region (normalized-frame
@@ -96,11 +96,9 @@ class Region:
         but coverage anywhere in the region's cube counts: a candidate that spills out of
         the dilated primitive or into a neighbour pays for it as false positives.
         """
-        u = self.grid.centers()
         shape_in = (self.field.reshape(-1) < 0) & self.mask
-        cover = np.zeros(len(u), dtype=bool)
-        for p in primitives:
-            cover |= sq.inside(u, *to_region(p, self.target, self.L))
+        cover = union_inside([to_region(p, self.target, self.L) for p in primitives],
+                             self.grid).reshape(-1)
         union = np.count_nonzero(shape_in | cover)
         return float(np.count_nonzero(shape_in & cover) / union) if union else 1.0
 
@@ -144,9 +142,8 @@ def fit_partitions(region: Region, cfg: FillConfig, splits: int, min_ratio: floa
     block, _ = block_fit(labels, region.field, region.grid, cfg.fit, cfg.min_new_voxels)
     params, _, carved, owner = regrow(block, region.field, region.grid, cfg.fit,
                                       cfg.min_new_voxels)
-    rest = carving_fill(carved, region.grid, cfg, owner=owner, start_index=len(params))
-    return [from_region(p, region.target, region.L)
-            for p in list(params) + list(rest.primitives)]
+    return _with_fill(region, [from_region(p, region.target, region.L) for p in params],
+                      carved, owner, cfg)
 
 
 def stack(region: Region, cfg: FillConfig):
@@ -155,8 +152,14 @@ def stack(region: Region, cfg: FillConfig):
     carved = np.array(region.field, dtype=np.float32, copy=True)
     owner = np.full(region.grid.shape, -1, np.int32)
     carve_into(carved, region.grid, to_region(region.target, region.target, region.L), owner, 0)
-    rest = carving_fill(carved, region.grid, cfg, owner=owner, start_index=1)
-    return [region.target] + [from_region(p, region.target, region.L) for p in rest.primitives]
+    return _with_fill(region, [region.target], carved, owner, cfg)
+
+
+def _with_fill(region: Region, placed, carved, owner, cfg: FillConfig):
+    """``placed`` (normalized frame, already carved into ``carved``) and the carving fill
+    of what they leave in the region, mapped back to the normalized frame."""
+    rest = carving_fill(carved, region.grid, cfg, owner=owner, start_index=len(placed))
+    return list(placed) + [from_region(p, region.target, region.L) for p in rest.primitives]
 
 
 def refine_region(region: Region, cfg: FillConfig, splits=(2, 1, 0), min_ratio: float = 0.5):
@@ -190,16 +193,8 @@ def local_errors(primitives, sdf: np.ndarray, grid: Grid) -> np.ndarray:
     n = len(primitives)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    covered = np.zeros(grid.shape, dtype=bool)
-    for p in primitives:
-        s, a, R, t = p
-        half = np.abs(R) @ a
-        lo, hi = grid.index_box(t - half, t + half)
-        if all(h > l for l, h in zip(lo, hi)):
-            sl = tuple(slice(l, h) for l, h in zip(lo, hi))
-            covered[sl] |= sq.inside(grid.centers(lo, hi), *p).reshape(covered[sl].shape)
     pts = grid.centers()
-    covered = covered.reshape(-1)
+    covered = union_inside(primitives, grid).reshape(-1)
     wrong = np.flatnonzero((np.asarray(sdf).reshape(-1) < 0) != covered)
     if len(wrong) == 0:
         return np.zeros(n, dtype=np.int64)

@@ -23,27 +23,19 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from lightsq.geometry import superquadric
+from lightsq.geometry import occupancy
 from lightsq.geometry.grid import Grid
 from lightsq.primitives import Primitive
 
 
 def primitive_index_box(prim: Primitive, grid: Grid):
     """Index box ``[lo, hi)`` of the voxels whose centres may be inside ``prim``."""
-    half = np.abs(prim.R) @ prim.a
-    return grid.index_box(prim.t - half, prim.t + half)
+    return occupancy.index_box(prim.params(), grid)
 
 
 def _each_inside(primitives: Iterable[Primitive], grid: Grid):
     """Yield ``(slices, mask)`` per primitive: its sub-box and the inside mask there."""
-    for prim in primitives:
-        lo, hi = primitive_index_box(prim, grid)
-        if any(h <= l for l, h in zip(lo, hi)):
-            continue  # entirely outside the grid
-        pts = grid.centers(lo, hi)
-        mask = superquadric.inside(pts, *prim.params())
-        shape = tuple(h - l for l, h in zip(lo, hi))
-        yield tuple(slice(l, h) for l, h in zip(lo, hi)), mask.reshape(shape)
+    return occupancy.each_inside((p.params() for p in primitives), grid)
 
 
 def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
@@ -67,10 +59,7 @@ def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
 
 def union_mask(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
     """``(r, r, r)`` bool: voxel centres inside at least one primitive."""
-    union = np.zeros(grid.shape, dtype=bool)
-    for sl, mask in _each_inside(primitives, grid):
-        union[sl] |= mask
-    return union
+    return occupancy.union_inside((p.params() for p in primitives), grid)
 
 
 def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
