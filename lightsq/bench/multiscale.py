@@ -1,51 +1,50 @@
 """Multiscale benchmark: refine the worst-fitting primitives of a run and measure.
 
-    python -m lightsq.bench.multiscale MESH [MESH ...] [--k 3]
+    python -m lightsq.bench.multiscale MESH [MESH ...] [--k 3] [--override KEY=VALUE ...]
 
-For each mesh: the ``lightsq`` pipeline without targets, then with ``targets=auto``
-(served from the cache up to prune); reports the IoU inside each refined region (at the
-region's finer resolution, from the mesh) before and after -- recomputed here with the
-stage's own :func:`~lightsq.geometry.multiscale.refine_region` and settings, so each
-region is scored with its own replacements only -- and global CD / IoU / N.
+For each mesh: the ``lightsq`` pipeline without targets (served from the cache when it
+holds the run), then the multiscale stage's own refinement of its ``targets=auto``
+primitives, each region fitted once. Reports the IoU inside each refined region (at the
+region's finer resolution, from the mesh) before and after, the candidate that won, and
+global N / IoU / CD before and after, scored as the pipeline's evaluate node scores, and
+the seconds the refinement took.
 """
 
 from __future__ import annotations
 
 import argparse
+import time
+from pathlib import Path
 
 from hydra.utils import instantiate
-from threadpoolctl import threadpool_limits
 
 from ..api import load_config
-from ..app import run_job
-from ..geometry.grid import Grid
-from ..geometry.meshsdf import MeshSDF
-from ..geometry.multiscale import refine_region
-from ..io import load_mesh
+from ..app import build_pipeline, input_path
+from ..io import load_mesh, mesh_file_hash
+from ..io.mesh import SourceFile
+from ..metrics import score
+from ..pipeline import Cache, run
+from ..stages import keys
 
 
 def measure(mesh_path: str, k: int, overrides=()) -> dict:
-    """Run ``lightsq`` without and with ``targets=auto``; local IoU of each refined region."""
-    base = run_job(load_config("lightsq", [f"input={mesh_path}", *overrides]), None)
-    cfg = load_config("lightsq", [f"input={mesh_path}", "stage.multiscale.targets=auto",
-                                  f"stage.multiscale.k={k}", *overrides])
-    refined = run_job(cfg, None)
-    stage = instantiate(cfg.stage.multiscale, _convert_="all")
-    before = base.abstraction
-    mesh, _ = load_mesh(mesh_path)
-    sdf_at = MeshSDF(before.frame.to_normalized(mesh.vertices), mesh.faces, stage.sign_rays)
-    grid = Grid(int(cfg.stage.voxelize.resolution))
-    sdf = sdf_at(grid.centers()).reshape(grid.shape)
-    targets = stage.chosen(before.primitives, sdf, grid)
-    rows = []
-    for t in targets:
-        region = stage.region(before.primitives[t], before.primitives, sdf_at, grid)
-        with threadpool_limits(1):  # as the stage runs it
-            _, iou_before, iou_after = refine_region(region, stage.fill_config(),
-                                                     stage.split_options(), stage.split_min_ratio)
-        rows.append((t, iou_before, iou_after))
-    return {"mesh": mesh_path, "targets": rows, "before": base.metrics,
-            "after": refined.metrics}
+    """One mesh: the run's metrics, and the refined primitives' metrics and report."""
+    cfg = load_config("lightsq", [f"input={mesh_path}", f"stage.multiscale.k={k}", *overrides])
+    path = input_path(cfg)
+    mesh, _ = load_mesh(path)
+    source = SourceFile(str(path.resolve()), mesh_file_hash(path))  # as a run's own
+    cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
+    art = run(build_pipeline(cfg), {keys.MESH.name: mesh, keys.SOURCE.name: source},
+              cache=cache).artifacts
+    stage = instantiate(cfg.stage.multiscale, _convert_="all", targets="auto")
+    started = time.perf_counter()
+    refined, report = stage.refine(tuple(art[keys.PRIMITIVES.name]), mesh,
+                                   art[keys.FRAME.name], art[keys.SDF.name], art[keys.GRID.name])
+    seconds = time.perf_counter() - started
+    after = score(art[keys.REFERENCE.name], art[keys.SDF.name] < 0, refined,
+                  art[keys.FRAME.name], art[keys.GRID.name])
+    return {"mesh": mesh_path, "targets": report, "before": art[keys.METRICS.name],
+            "after": after, "seconds": seconds}
 
 
 def main(argv=None) -> int:
@@ -58,9 +57,11 @@ def main(argv=None) -> int:
         r = measure(m, args.k, args.override)
         b, a = r["before"], r["after"]
         print(f"{m}: N {b['N']} -> {a['N']}  IoU {b['iou']:.4f} -> {a['iou']:.4f}  "
-              f"CD {b['cd']:.4f} -> {a['cd']:.4f}")
-        for t, lb, la in r["targets"]:
-            print(f"   primitive {t}: local IoU {lb:.3f} -> {la:.3f}")
+              f"CD {b['cd']:.4f} -> {a['cd']:.4f}  ({r['seconds']:.1f} s)", flush=True)
+        for t in r["targets"]:
+            won = "kept" if t["choice"] is None else f"{t['choice']}, {t['n']} primitives"
+            print(f"   primitive {t['id']}: local IoU {t['before']:.3f} -> {t['after']:.3f} "
+                  f"({won})", flush=True)
     return 0
 
 

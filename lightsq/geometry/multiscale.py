@@ -12,18 +12,23 @@ filled with the carving fill. The results map back through ``g``.
 Which partition count? The paper splits evenly "along each axis". On a region that one
 superquadric already fits well (a large smooth part), fitting the partitions separately
 can cover it *worse* than the primitive it replaces, while on an irregular region it
-helps. :func:`refine_region` therefore fits each candidate of ``splits`` (default: 2;
-1, the region refitted whole at the finer resolution and its residual filled; 0, the
-original kept and the residual filled around it, "block-stacking" as in the paper's
-Fig. 9) and keeps the candidate with the best IoU inside the region at that resolution;
+helps. :func:`refine_region` therefore fits each candidate of ``options`` (default: 2,
+the paper's even split; 1, the region fitted afresh as one partition; ``"refit"``, the
+original refitted from its own state against the finer field, as regrow refits a block
+(Eq. 7); ``"stack"``, the original kept and the residual filled around it,
+"block-stacking" as in the paper's Fig. 9; every candidate but the split fills its
+residual) and keeps the candidate with the best IoU inside the region at that resolution;
 when none beats the original primitive there, the original stays. A refinement so never
 makes a region's IoU worse at the resolution it was refined at (coverage spilling out of
 the region or into a neighbour counts against a candidate).
 
-Local fit quality (:func:`local_errors`) picks the worst primitives for ``auto`` targets.
+Local fit quality (:func:`worst_fits`, by default the mean surface error) picks the worst
+primitives for ``auto`` targets.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -155,6 +160,18 @@ def stack(region: Region, cfg: FillConfig):
     return _with_fill(region, [region.target], carved, owner, cfg)
 
 
+def refit(region: Region, cfg: FillConfig):
+    """The target refitted from its own state against the region's finer field (as regrow
+    refits a block, Eq. 7), and the carving fill of what it leaves. A large smooth part
+    that one superquadric already fits well gains most from this: its coarse fit only saw
+    the 100^3 surface, and its residual is a rim of slivers too thin to fill."""
+    local = to_region(region.target, region.target, region.L)
+    params, _, carved, owner = regrow([local], region.field, region.grid, cfg.fit,
+                                      cfg.min_new_voxels)
+    return _with_fill(region, [from_region(p, region.target, region.L) for p in params],
+                      carved, owner, cfg)
+
+
 def _with_fill(region: Region, placed, carved, owner, cfg: FillConfig):
     """``placed`` (normalized frame, already carved into ``carved``) and the carving fill
     of what they leave in the region, mapped back to the normalized frame."""
@@ -162,22 +179,54 @@ def _with_fill(region: Region, placed, carved, owner, cfg: FillConfig):
     return list(placed) + [from_region(p, region.target, region.L) for p in rest.primitives]
 
 
-def refine_region(region: Region, cfg: FillConfig, splits=(2, 1, 0), min_ratio: float = 0.5):
-    """The best refinement of the region's target: ``(primitives, iou_before, iou_after)``.
+#: Candidates that are not a partition count (see the module docstring).
+NAMED = {"stack": stack, "refit": refit}
 
-    Each partition count ``n`` in ``splits`` is fitted (:func:`fit_partitions`; ``n = 0``
-    is :func:`stack`); the candidate with the highest :meth:`Region.iou` wins if it beats
-    the target's own, otherwise the target stays (``primitives == [target]``).
+
+class Refinement(NamedTuple):
+    """What :func:`refine_region` chose for one target."""
+
+    primitives: list  # normalized frame; ``[target]`` when nothing beat it
+    before: float  # the target's IoU inside its region
+    after: float  # the chosen candidate's (``== before`` when kept)
+    choice: object  # the winning option, ``None`` when the target stays
+
+
+def refine_region(region: Region, cfg: FillConfig, options=(2, 1, "refit", "stack"),
+                  min_ratio: float = 0.5) -> Refinement:
+    """The best refinement of the region's target.
+
+    Each option is a partition count per axis (:func:`fit_partitions`) or a name of
+    :data:`NAMED`; the candidate with the highest :meth:`Region.iou` wins if it beats the
+    target's own, otherwise the target stays.
     """
     before = region.iou([region.target])
-    best, best_iou = [region.target], before
-    for n in splits:
-        cand = stack(region, cfg) if int(n) == 0 else fit_partitions(region, cfg, int(n),
-                                                                      min_ratio)
+    best = Refinement([region.target], before, before, None)
+    for opt in options:
+        cand = NAMED[opt](region, cfg) if opt in NAMED else fit_partitions(
+            region, cfg, int(opt), min_ratio)
         iou = region.iou(cand)
-        if cand and iou > best_iou:
-            best, best_iou = cand, iou
-    return best, before, best_iou
+        if cand and iou > best.after:
+            best = Refinement(cand, before, iou, opt)
+    return best
+
+
+def worst_fits(primitives, sdf: np.ndarray, grid: Grid, k: int, measure: str = "mean"):
+    """Ids of the ``k`` primitives with the worst local fit, sorted.
+
+    ``measure="mean"`` ranks by the misfit charged to a primitive (:func:`local_errors`)
+    per unit of its surface, in voxels: the mean depth of the layer where shape and
+    primitives disagree around it, i.e. its mean surface error. ``"total"`` ranks by the
+    misfit volume itself, which grows with a primitive's size and so picks the largest
+    primitives, often well-fitted plates that no finer fit improves.
+    """
+    err = local_errors(primitives, sdf, grid).astype(np.float64)
+    if measure == "mean":
+        area = np.array([sq.surface_area(p[0], p[1]) for p in primitives]) / grid.voxel ** 2
+        err = err / np.maximum(area, 1e-12)
+    elif measure != "total":
+        raise ValueError(f"measure must be 'mean' or 'total', got {measure!r}")
+    return sorted(int(i) for i in np.argsort(-err, kind="stable")[: int(k)])
 
 
 def local_errors(primitives, sdf: np.ndarray, grid: Grid) -> np.ndarray:

@@ -1,12 +1,14 @@
 # Multiscale refinement (§3.5, Eq. 8) of chosen primitives; no targets: nothing refined.
 _target_: lightsq.stages.multiscale.GridSplit
 targets: []        # ids from this run's primitives.json, or "auto" (the k worst local fits)
-k: 3               # how many primitives "auto" refines
+k: 3               # how many primitives "auto" refines ...
+auto_measure: mean # ... ranked by mean surface error (misfit per unit of surface) | total
 delta: 0.04        # dilation of the region, normalized units (2 voxels at 100^3)
 voxel_factor: 2.0  # the region is sampled from the mesh with voxels this much finer
 max_resolution: 128  # ... but at most this many cells per axis
-splits: [2, 1, 0]  # candidates, best local IoU wins: partitions per axis (1: refit whole,
-                   # 0: keep the primitive and fill around it) ...
+splits: [2, 1, refit, stack]  # candidates, best local IoU wins: partitions per axis
+                   # (1: one partition fitted afresh), refit (the primitive refitted from
+                   # its own state), stack (the primitive kept, its residual filled) ...
 split_min_ratio: 0.5  # ... along axes at least this share of the longest (0: all axes)
 sign_rays: 3
 # The region's fill keeps smaller pieces than the main fill: that detail is the point.
