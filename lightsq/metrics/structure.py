@@ -13,6 +13,7 @@ import numpy as np
 
 from ..geometry import superquadric as sq
 from ..geometry.grid import Grid
+from ..geometry.occupancy import index_box
 
 
 def structure_scores(primitives, parts, frame, grid: Grid, purity: float = 0.9) -> dict:
@@ -37,8 +38,7 @@ def structure_scores(primitives, parts, frame, grid: Grid, purity: float = 0.9) 
     """
     shares, owner = [], []
     for prim in primitives:
-        half = np.abs(prim.R) @ prim.a
-        lo, hi = grid.index_box(prim.t - half, prim.t + half)
+        lo, hi = index_box(prim.params(), grid)
         pts = grid.centers(lo, hi)
         pts = pts[sq.inside(pts, *prim.params())] if len(pts) else pts
         if len(pts) == 0:
