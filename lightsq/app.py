@@ -77,12 +77,12 @@ def _version(dist: str) -> str:
         return "unknown"
 
 
-def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
-    """Run the configured pipeline on the configured input and fill ``run_dir``.
+def execute(cfg: DictConfig, mesh=None):
+    """Load the configured input and run the configured pipeline through its cache.
 
-    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``.
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; its
+    source is then unknown. Returns ``(RunResult, mesh, source, path)``.
     """
-    started = time.perf_counter()
     path = input_path(cfg)
     source = SourceFile()
     if mesh is None:
@@ -90,10 +90,19 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
         for note in notes:
             log.warning("%s: %s", path, note)
         source = SourceFile(str(path.resolve()), mesh_file_hash(path))
-    pipeline = build_pipeline(cfg)
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
-    result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source}, cache=cache,
-                 passthrough=(LightSQError,))
+    result = run(build_pipeline(cfg), {keys.MESH.name: mesh, keys.SOURCE.name: source},
+                 cache=cache, passthrough=(LightSQError,))
+    return result, mesh, source, path
+
+
+def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
+    """Run the configured pipeline on the configured input and fill ``run_dir``.
+
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``.
+    """
+    started = time.perf_counter()
+    result, mesh, source, path = execute(cfg, mesh)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}

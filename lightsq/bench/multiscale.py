@@ -14,28 +14,20 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from hydra.utils import instantiate
 
 from ..api import load_config
-from ..app import build_pipeline, input_path
-from ..io import load_mesh, mesh_file_hash
-from ..io.mesh import SourceFile
+from ..app import execute
 from ..metrics import score
-from ..pipeline import Cache, run
 from ..stages import keys
 
 
 def measure(mesh_path: str, k: int, overrides=()) -> dict:
     """One mesh: the run's metrics, and the refined primitives' metrics and report."""
     cfg = load_config("lightsq", [f"input={mesh_path}", f"stage.multiscale.k={k}", *overrides])
-    path = input_path(cfg)
-    mesh, _ = load_mesh(path)
-    source = SourceFile(str(path.resolve()), mesh_file_hash(path))  # as a run's own
-    cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
-    art = run(build_pipeline(cfg), {keys.MESH.name: mesh, keys.SOURCE.name: source},
-              cache=cache).artifacts
+    result, mesh, _, _ = execute(cfg)
+    art = result.artifacts
     stage = instantiate(cfg.stage.multiscale, _convert_="all", targets="auto")
     started = time.perf_counter()
     refined, report = stage.refine(tuple(art[keys.PRIMITIVES.name]), mesh,

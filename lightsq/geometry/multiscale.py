@@ -71,6 +71,8 @@ class Region:
         Over the region's unit cube.
     L : float
         Region half-size in normalized units.
+    local_target : (shape, scale, rotation, translation)
+        The target in the region's frame.
     scales : (3,) float
         The dilated primitive's scales in region units.
     mask : (r^3,) bool
@@ -90,8 +92,10 @@ class Region:
         for o in local:
             carve_into(field, grid, o)
         self.target, self.field, self.grid, self.L = target, field, grid, L
+        self.local_target = to_region(target, target, L)
         self.scales = dil / L
         self.mask = (inside_dil <= 0) & ~union_inside(local, grid).reshape(-1)
+        self._shape_in = (field.reshape(-1) < 0) & self.mask
 
     def iou(self, primitives) -> float:
         """IoU of the primitives' union and the shape inside the region (normalized-frame
@@ -101,11 +105,10 @@ class Region:
         but coverage anywhere in the region's cube counts: a candidate that spills out of
         the dilated primitive or into a neighbour pays for it as false positives.
         """
-        shape_in = (self.field.reshape(-1) < 0) & self.mask
         cover = union_inside([to_region(p, self.target, self.L) for p in primitives],
                              self.grid).reshape(-1)
-        union = np.count_nonzero(shape_in | cover)
-        return float(np.count_nonzero(shape_in & cover) / union) if union else 1.0
+        union = np.count_nonzero(self._shape_in | cover)
+        return float(np.count_nonzero(self._shape_in & cover) / union) if union else 1.0
 
 
 def split_counts(scales: np.ndarray, splits: int, min_ratio: float) -> list[int]:
@@ -145,10 +148,7 @@ def fit_partitions(region: Region, cfg: FillConfig, splits: int, min_ratio: floa
     counts = split_counts(region.scales * region.L, splits, min_ratio)
     labels = partition_labels(region.field, region.grid, region.scales, counts)
     block, _ = block_fit(labels, region.field, region.grid, cfg.fit, cfg.min_new_voxels)
-    params, _, carved, owner = regrow(block, region.field, region.grid, cfg.fit,
-                                      cfg.min_new_voxels)
-    return _with_fill(region, [from_region(p, region.target, region.L) for p in params],
-                      carved, owner, cfg)
+    return _regrown_with_fill(region, block, cfg)
 
 
 def stack(region: Region, cfg: FillConfig):
@@ -156,7 +156,7 @@ def stack(region: Region, cfg: FillConfig):
     resolution stacked onto it (the paper's "block-stacking fashion", Fig. 9)."""
     carved = np.array(region.field, dtype=np.float32, copy=True)
     owner = np.full(region.grid.shape, -1, np.int32)
-    carve_into(carved, region.grid, to_region(region.target, region.target, region.L), owner, 0)
+    carve_into(carved, region.grid, region.local_target, owner, 0)
     return _with_fill(region, [region.target], carved, owner, cfg)
 
 
@@ -165,8 +165,13 @@ def refit(region: Region, cfg: FillConfig):
     refits a block, Eq. 7), and the carving fill of what it leaves. A large smooth part
     that one superquadric already fits well gains most from this: its coarse fit only saw
     the 100^3 surface, and its residual is a rim of slivers too thin to fill."""
-    local = to_region(region.target, region.target, region.L)
-    params, _, carved, owner = regrow([local], region.field, region.grid, cfg.fit,
+    return _regrown_with_fill(region, [region.local_target], cfg)
+
+
+def _regrown_with_fill(region: Region, blocks, cfg: FillConfig):
+    """``blocks`` (region frame) regrown against the region (Eq. 7), and the carving
+    fill of what they leave, mapped back to the normalized frame."""
+    params, _, carved, owner = regrow(blocks, region.field, region.grid, cfg.fit,
                                       cfg.min_new_voxels)
     return _with_fill(region, [from_region(p, region.target, region.L) for p in params],
                       carved, owner, cfg)
@@ -211,6 +216,10 @@ def refine_region(region: Region, cfg: FillConfig, options=(2, 1, "refit", "stac
     return best
 
 
+#: Rankings :func:`worst_fits` knows.
+MEASURES = ("mean", "total")
+
+
 def worst_fits(primitives, sdf: np.ndarray, grid: Grid, k: int, measure: str = "mean"):
     """Ids of the ``k`` primitives with the worst local fit, sorted.
 
@@ -224,8 +233,8 @@ def worst_fits(primitives, sdf: np.ndarray, grid: Grid, k: int, measure: str = "
     if measure == "mean":
         area = np.array([sq.surface_area(p[0], p[1]) for p in primitives]) / grid.voxel ** 2
         err = err / np.maximum(area, 1e-12)
-    elif measure != "total":
-        raise ValueError(f"measure must be 'mean' or 'total', got {measure!r}")
+    elif measure not in MEASURES:
+        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     return sorted(int(i) for i in np.argsort(-err, kind="stable")[: int(k)])
 
 

@@ -28,16 +28,6 @@ from lightsq.geometry.grid import Grid
 from lightsq.primitives import Primitive
 
 
-def primitive_index_box(prim: Primitive, grid: Grid):
-    """Index box ``[lo, hi)`` of the voxels whose centres may be inside ``prim``."""
-    return occupancy.index_box(prim.params(), grid)
-
-
-def _each_inside(primitives: Iterable[Primitive], grid: Grid):
-    """Yield ``(slices, mask)`` per primitive: its sub-box and the inside mask there."""
-    return occupancy.each_inside((p.params() for p in primitives), grid)
-
-
 def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
     """How many primitives cover each voxel centre.
 
@@ -52,7 +42,7 @@ def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:
     counts : (r, r, r) int32
     """
     counts = np.zeros(grid.shape, dtype=np.int32)
-    for sl, mask in _each_inside(primitives, grid):
+    for sl, mask in occupancy.each_inside((p.params() for p in primitives), grid):
         counts[sl] += mask
     return counts
 

@@ -11,7 +11,7 @@ from threadpoolctl import threadpool_limits
 
 from ..errors import ConfigError
 from ..geometry.meshsdf import MeshSDF
-from ..geometry.multiscale import NAMED, Region, refine_region, worst_fits
+from ..geometry.multiscale import MEASURES, NAMED, Region, refine_region, worst_fits
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
@@ -28,10 +28,12 @@ class GridSplit(FitParams, Stage):
     ``targets``: a list of primitive ids (those of the run's ``primitives.json`` before
     refinement), ``"auto"`` for the ``k`` primitives with the worst local fit
     (``auto_measure``: ``"mean"`` surface error or ``"total"`` misfit volume, see
-    :func:`~lightsq.geometry.multiscale.worst_fits`), or empty for no refinement. ``delta`` dilates the region (normalized units); the region
-    is sampled at ``resolution^3`` from the mesh; each candidate of ``splits`` (partition
-    counts per axis, ``"refit"``, ``"stack"``) is fitted and the best by IoU inside the region replaces the target, which
-    stays when no candidate beats it (:func:`~lightsq.geometry.multiscale.refine_region`).
+    :func:`~lightsq.geometry.multiscale.worst_fits`), or empty for no refinement.
+    ``delta`` dilates the region (normalized units); the region is sampled at
+    ``resolution^3`` from the mesh; each candidate of ``splits`` (partition counts per
+    axis, ``"refit"``, ``"stack"``) is fitted, and the best by IoU inside the region
+    replaces the target, which stays when no candidate beats it
+    (:func:`~lightsq.geometry.multiscale.refine_region`).
     Either way a target's result is tagged ``stage: multiscale``.
     """
 
@@ -56,9 +58,9 @@ class GridSplit(FitParams, Stage):
 
     def chosen(self, prims, sdf, grid) -> list[int]:
         if self.targets in ("auto", ["auto"]):
-            if self.auto_measure not in ("mean", "total"):
+            if self.auto_measure not in MEASURES:
                 raise ConfigError(f"stage.multiscale.auto_measure: {self.auto_measure!r} is "
-                                  f"neither 'mean' nor 'total'")
+                                  f"not one of {', '.join(MEASURES)}")
             return worst_fits([p.params() for p in prims], sdf, grid, self.k, self.auto_measure)
         ids = [int(t) for t in (self.targets or [])]
         bad = [t for t in ids if not 0 <= t < len(prims)]
@@ -84,6 +86,7 @@ class GridSplit(FitParams, Stage):
         chosen = self.chosen(prims, np.asarray(sdf), grid)
         if not chosen:
             return prims, []
+        options = self.split_options()  # checked before the mesh SDF is built
         sdf_at = MeshSDF(frame.to_normalized(mesh.vertices), mesh.faces, self.sign_rays)
         cfg = self.fill_config()
         out, report = [], []
@@ -93,7 +96,7 @@ class GridSplit(FitParams, Stage):
                     out.append(dataclasses.replace(p, id=len(out)))
                     continue
                 region = self.region(p, prims, sdf_at, grid)
-                r = refine_region(region, cfg, self.split_options(), self.split_min_ratio)
+                r = refine_region(region, cfg, options, self.split_min_ratio)
                 log.info("multiscale: primitive %d: local IoU %.3f -> %.3f (%s)", p.id, r.before,
                          r.after, "kept" if r.choice is None
                          else f"{r.choice}: {len(r.primitives)} primitives")
