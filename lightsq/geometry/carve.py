@@ -41,6 +41,13 @@ def truncate(sdf: np.ndarray, tau: float) -> np.ndarray:
     return np.clip(sdf, -tau, tau)
 
 
+def carve_box(grid, params):
+    """Index box ``[lo, hi)`` outside which carving ``params`` changes nothing."""
+    _, scale, R, t = params
+    half = np.abs(np.asarray(R)) @ np.asarray(scale) + 2 * grid.voxel
+    return grid.index_box(np.asarray(t) - half, np.asarray(t) + half)
+
+
 def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
                index: int = -1) -> int:
     """Carve one primitive into a grid SDF in place (Eq. 6), on its bounding box only.
@@ -60,8 +67,7 @@ def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
         Number of interior voxels the primitive covered (now exterior).
     """
     shape, scale, R, t = params
-    half = np.abs(np.asarray(R)) @ np.asarray(scale) + 2 * grid.voxel
-    lo, hi = grid.index_box(np.asarray(t) - half, np.asarray(t) + half)
+    lo, hi = carve_box(grid, params)
     if any(b <= a for a, b in zip(lo, hi)):
         return 0
     sl = tuple(slice(a, b) for a, b in zip(lo, hi))

@@ -7,8 +7,8 @@ accepted, carved out of the SDF (Eq. 6) so later primitives cannot enter it. Com
 are relabelled after every accepted fit.
 
 For every attempt the loop records the raw "SDF update history" that residual pruning
-(§3.4) classifies: the inscribed sphere, which voxels of it were untouched and which
-primitives had carved the others.
+(§3.4) classifies: the inscribed sphere and its updated voxels, grouped by the set of
+primitives that had carved each of them.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ import numpy as np
 from scipy import ndimage
 
 from . import superquadric as sq
-from .carve import carve_into
+from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
-from .prune import MAIN, PruneConfig, classify, keep
+from .prune import MAIN, PruneConfig, classify, keep, sphere_updates
 
 _STRUCT26 = np.ones((3, 3, 3), dtype=bool)
 
@@ -61,10 +61,15 @@ class Attempt:
     component_voxels: int
     accepted: bool
     primitive: int  # id given to the fitted primitive (start_index + k), or -1
-    sphere_untouched: float  # share of the sphere's voxels no earlier primitive carved
-    sphere_carvers: dict  # earlier primitive index -> voxels of the sphere it carved
+    sphere_voxels: int  # voxels the inscribed sphere covers
+    sphere_groups: tuple  # ((frozenset of earlier primitive ids, voxels), ...) it updated
     pruned: bool = False  # skipped by in-loop pruning (never fitted)
     category: str = ""  # in-loop pruning's category, when it ran
+
+    @property
+    def sphere_untouched(self) -> float:
+        """Share of the sphere's voxels no earlier primitive carved."""
+        return sphere_updates(self.sphere_groups, self.sphere_voxels)[0]
 
 
 @dataclass
@@ -92,16 +97,49 @@ def _accept(field: Field, state: SQState, cfg: FillConfig):
             and solid)
 
 
-def _sphere_history(owner, grid, center, radius):
-    lo, hi = grid.index_box(center - radius, center + radius)
-    pts = grid.centers(lo, hi)
-    inside = np.sum((pts - center) ** 2, axis=1) <= radius * radius
-    sl = tuple(slice(a, b) for a, b in zip(lo, hi))
-    own = owner[sl].reshape(-1)[inside]
-    if own.size == 0:
-        return 1.0, {}
-    ids, counts = np.unique(own[own >= 0], return_counts=True)
-    return float(np.mean(own < 0)), {int(i): int(c) for i, c in zip(ids, counts)}
+class UpdateLog:
+    """Who updated each voxel: every primitive whose carving changed it, not just the last.
+
+    The earlier stages hand over only their last carver per voxel (``prior``); for this
+    fill's own primitives the log keeps each one's changed voxels over its carve box.
+    """
+
+    def __init__(self, prior: np.ndarray):
+        self.prior = prior
+        self.records = []  # (index, lo (3,), hi (3,), changed bool block)
+
+    def add(self, owner: np.ndarray, grid: Grid, params, index: int):
+        """Record the voxels the carving of primitive ``index`` just marked in ``owner``."""
+        lo, hi = carve_box(grid, params)
+        sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+        self.records.append((index, np.array(lo), np.array(hi), owner[sl] == index))
+
+    def sphere(self, grid: Grid, center, radius):
+        """Voxels of a sphere and its updated ones grouped by their set of updaters."""
+        lo, hi = grid.index_box(center - radius, center + radius)
+        pts = grid.centers(lo, hi)
+        inside = np.sum((pts - center) ** 2, axis=1) <= radius * radius
+        ijk = np.argwhere(inside.reshape([b - a for a, b in zip(lo, hi)])) + np.array(lo)
+        if len(ijk) == 0:
+            return 0, ()
+        cols, ids = [self.prior[tuple(ijk.T)]], [None]
+        for index, rlo, rhi, changed in self.records:
+            if np.any(rhi <= lo) or np.any(rlo >= hi):
+                continue
+            inbox = np.all((ijk >= rlo) & (ijk < rhi), axis=1)
+            flag = np.zeros(len(ijk), np.int32)
+            flag[inbox] = changed[tuple((ijk[inbox] - rlo).T)]
+            if flag.any():
+                cols.append(flag)
+                ids.append(index)
+        keys, counts = np.unique(np.stack(cols, axis=1), axis=0, return_counts=True)
+        groups = []
+        for key, n in zip(keys, counts):
+            members = {int(key[0])} if key[0] >= 0 else set()
+            members |= {ids[j] for j in range(1, len(ids)) if key[j]}
+            if members:
+                groups.append((frozenset(members), int(n)))
+        return len(ijk), tuple(groups)
 
 
 def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray | None = None,
@@ -121,6 +159,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     """
     carved = np.array(sdf, dtype=np.float32, copy=True)
     owner = np.full(grid.shape, -1, np.int32) if owner is None else np.array(owner, np.int32)
+    updates = UpdateLog(owner.copy())
     skip = np.zeros(grid.shape, dtype=bool)
     field = Field(carved, grid)
     V = grid.voxel
@@ -134,11 +173,12 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         if comp is None:
             break
         idx, center, radius = comp
-        untouched, carvers = _sphere_history(owner, grid, center, radius)
+        voxels, groups = updates.sphere(grid, center, radius)
         pts = grid.point_of(np.stack(idx, axis=1))
         index = start_index + len(prims)
         ok, pruned, category = False, False, ""
         if cfg.prune is not None:
+            untouched, carvers = sphere_updates(groups, voxels)
             category = classify(untouched, carvers, main.__contains__, cfg.prune)
             pruned = not keep(category, radius / V, cfg.prune)
         if not pruned:
@@ -148,12 +188,13 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
             if not ok and _accept(field, init, cfg):
                 state, ok = init, True
         attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,
-                                untouched, carvers, pruned, category))
+                                voxels, groups, pruned, category))
         if not pruned:  # a candidate pruning skipped was never fitted: neutral
             failures = 0 if ok else failures + 1
         if ok:
             params = state.params()
             carve_into(carved, grid, params, owner, index)
+            updates.add(owner, grid, params, index)
             prims.append(params)
             if cfg.prune is not None and category == MAIN:
                 main.add(index)

@@ -13,6 +13,13 @@ With the paper's 50 % for all three the categories are exhaustive; with other va
 candidate that is neither main nor connector is an offcut (the least protected category),
 which keeps the classification total. A candidate is discarded when its inscribed radius
 (from the full SDF, not the ±tau TSDF) is below its category's threshold.
+
+"Updated by" means every primitive whose carving changed a voxel's value, not only the
+last one: a voxel carved by a main primitive and then again by a small offcut still
+counts its main updater. Pruning after the fill (:func:`prune_history`) treats a
+discarded primitive as if it had never carved, which is what skipping it inside the loop
+(the paper's mode) means: the voxels only it updated read as untouched and it is nobody's
+updater.
 """
 
 from __future__ import annotations
@@ -65,14 +72,44 @@ def keep(category: str, radius_voxels: float, cfg: PruneConfig) -> bool:
     return radius_voxels >= cfg.threshold(category)
 
 
+def sphere_updates(groups, voxels: int, live=None):
+    """Untouched share and updaters of a sphere from its voxel groups.
+
+    Parameters
+    ----------
+    groups : iterable of (frozenset of int, int)
+        The sphere's updated voxels grouped by the set of primitives that updated them.
+    voxels : int
+        Voxels the sphere covers.
+    live : container of int, optional
+        Primitives that count; the others are treated as never having carved. ``None``:
+        all count.
+
+    Returns
+    -------
+    untouched : float
+    carvers : set of int
+    """
+    touched, carvers = 0, set()
+    for members, n in groups:
+        counted = members if live is None else {m for m in members if m in live}
+        if counted:
+            touched += n
+            carvers |= counted
+    return (1.0 - touched / voxels if voxels else 1.0), carvers
+
+
 def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig):
     """Classify every accepted fill candidate of a history, in fill order.
+
+    A candidate's updaters are the kept primitives only (see the module docstring), so
+    each decision depends on the ones before it, as in the fill loop.
 
     Parameters
     ----------
     history : FillHistory-like
-        Arrays ``radius``, ``primitive``, ``untouched`` and the sparse carver table
-        ``carver_row``, ``carver_id``.
+        Arrays ``radius``, ``primitive``, ``sphere_voxels`` and the sparse group tables
+        ``group_row``, ``group_voxels`` and ``member_group``, ``member_id``.
     fixed_main : set of int
         Ids that are main whatever the history says (block and regrow primitives).
     voxel : float
@@ -83,19 +120,25 @@ def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig):
     categories : dict id -> category (accepted candidates only)
     kept : set of ids that survive
     """
-    carvers_of = {}
-    for row, cid in zip(np.asarray(history.carver_row), np.asarray(history.carver_id)):
-        carvers_of.setdefault(int(row), []).append(int(cid))
-    main = set(fixed_main)
+    members = {}
+    for g, cid in zip(np.asarray(history.member_group), np.asarray(history.member_id)):
+        members.setdefault(int(g), set()).add(int(cid))
+    groups_of = {}
+    for g, (row, n) in enumerate(zip(np.asarray(history.group_row),
+                                     np.asarray(history.group_voxels))):
+        groups_of.setdefault(int(row), []).append((frozenset(members.get(g, ())), int(n)))
+    main, live = set(fixed_main), set(fixed_main)
     categories, kept = {}, set()
     for row, pid in enumerate(np.asarray(history.primitive)):
         if pid < 0:
             continue
-        cat = classify(float(history.untouched[row]), carvers_of.get(row, ()),
-                       main.__contains__, cfg)
+        untouched, carvers = sphere_updates(groups_of.get(row, ()),
+                                            int(history.sphere_voxels[row]), live)
+        cat = classify(untouched, carvers, main.__contains__, cfg)
         categories[int(pid)] = cat
         if keep(cat, float(history.radius[row]) / voxel, cfg):
             kept.add(int(pid))
+            live.add(int(pid))
             if cat == MAIN:
                 main.add(int(pid))
     return categories, kept

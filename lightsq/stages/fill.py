@@ -27,7 +27,7 @@ class CarvingFill(FitParams, Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 4
+    version = 5
 
     max_primitives: int = 200
     min_component_voxels: int = 30
@@ -75,7 +75,7 @@ class ResumeFill(CarvingFill):
     """
 
     inputs = (keys.SDF, keys.GRID, keys.PRIOR_PRIMITIVES, keys.PRIOR_OWNER)
-    version = 1
+    version = 2
 
     def __call__(self, sdf, grid, prior_primitives, prior_owner):
         return self._fill(sdf, grid, tuple(prior_primitives), np.asarray(prior_owner))

@@ -22,11 +22,13 @@ class FillHistory:
         Id of the primitive fitted there, or -1 when the fit was rejected or pruned.
     pruned : (k,) bool
         Skipped by in-loop pruning (the fill's exact-paper mode), never fitted.
-    untouched : (k,) float
-        Share of the sphere's voxels that no earlier primitive had carved.
-    carver_row, carver_id, carver_voxels : (m,) int
-        Sparse table: sphere ``carver_row`` had ``carver_voxels`` voxels carved by
-        primitive ``carver_id``.
+    sphere_voxels : (k,) int
+        Voxels the sphere covers.
+    group_row, group_voxels : (g,) int
+        Sparse table of the spheres' updated voxels: group ``j`` holds ``group_voxels[j]``
+        voxels of sphere ``group_row[j]`` that the same set of primitives had updated.
+    member_group, member_id : (m,) int
+        That set: primitive ``member_id`` updated the voxels of group ``member_group``.
     """
 
     center: np.ndarray
@@ -34,30 +36,34 @@ class FillHistory:
     component_voxels: np.ndarray
     primitive: np.ndarray
     pruned: np.ndarray
-    untouched: np.ndarray
-    carver_row: np.ndarray
-    carver_id: np.ndarray
-    carver_voxels: np.ndarray
+    sphere_voxels: np.ndarray
+    group_row: np.ndarray
+    group_voxels: np.ndarray
+    member_group: np.ndarray
+    member_id: np.ndarray
 
     @staticmethod
     def from_attempts(attempts) -> "FillHistory":
         """Pack :class:`lightsq.geometry.fill.Attempt` records into arrays."""
-        rows, ids, counts = [], [], []
+        rows, counts, member_group, member_id = [], [], [], []
         for k, a in enumerate(attempts):
-            for idx, c in sorted(a.sphere_carvers.items()):
+            for members, n in a.sphere_groups:
+                for m in sorted(members):
+                    member_group.append(len(rows))
+                    member_id.append(m)
                 rows.append(k)
-                ids.append(idx)
-                counts.append(c)
+                counts.append(n)
         return FillHistory(
             center=np.array([a.center for a in attempts], dtype=np.float64).reshape(-1, 3),
             radius=np.array([a.radius for a in attempts], dtype=np.float64),
             component_voxels=np.array([a.component_voxels for a in attempts], dtype=np.int64),
             primitive=np.array([a.primitive for a in attempts], dtype=np.int64),
             pruned=np.array([a.pruned for a in attempts], dtype=bool),
-            untouched=np.array([a.sphere_untouched for a in attempts], dtype=np.float64),
-            carver_row=np.array(rows, dtype=np.int64),
-            carver_id=np.array(ids, dtype=np.int64),
-            carver_voxels=np.array(counts, dtype=np.int64),
+            sphere_voxels=np.array([a.sphere_voxels for a in attempts], dtype=np.int64),
+            group_row=np.array(rows, dtype=np.int64),
+            group_voxels=np.array(counts, dtype=np.int64),
+            member_group=np.array(member_group, dtype=np.int64),
+            member_id=np.array(member_id, dtype=np.int64),
         )
 
 

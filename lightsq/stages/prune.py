@@ -24,11 +24,13 @@ class ResidualPrune(Stage):
 
     This post-hoc mode differs from the paper, which skips a component inside the fill
     loop so later fits see it unfilled; that exact mode is the fill's ``prune_in_loop``.
+    What it can mirror it does: a discarded primitive counts as never having carved, so
+    the candidates after it are classified as the loop would have classified them.
     """
 
     inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 1
+    version = 2
 
     p_main: float = 0.5
     p_connector: float = 0.5

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from lightsq.geometry import superquadric as sq
-from lightsq.geometry.fill import FillConfig, carving_fill
+from lightsq.geometry.carve import carve_into
+from lightsq.geometry.fill import FillConfig, UpdateLog, carving_fill
 from lightsq.geometry.grid import Grid
 
 
@@ -52,6 +53,32 @@ def test_carving_keeps_overlap_low_and_records_history():
     owned = set(np.unique(res.owner[res.owner >= 0]).tolist())
     assert owned == set(range(len(res.primitives)))
     assert np.array_equal(sdf, _field(grid, parts))  # the input is not modified
+
+
+def test_update_log_keeps_every_updater_of_a_voxel():
+    # A slab, carved by a box over its left half (0) and then a box over its middle (1):
+    # voxels near the middle were updated by both, the owner array keeps only 1.
+    grid = Grid(32)
+    slab = (np.array([0.1, 0.1]), np.array([0.8, 0.4, 0.4]), np.eye(3), np.zeros(3))
+    sdf = _field(grid, [slab]).astype(np.float32)
+    prior = np.full(grid.shape, -1, np.int32)
+    prior[:2] = 7  # an earlier stage's carver, handed over as the owner array
+    owner, log = prior.copy(), UpdateLog(prior.copy())
+    boxes = [(np.array([0.1, 0.1]), np.array([0.3, 0.35, 0.35]), np.eye(3), np.array([-0.45, 0, 0])),
+             (np.array([0.1, 0.1]), np.array([0.2, 0.35, 0.35]), np.eye(3), np.array([-0.05, 0, 0]))]
+    for index, params in enumerate(boxes):
+        carve_into(sdf, grid, params, owner, index)
+        log.add(owner, grid, params, index)
+    voxels, groups = log.sphere(grid, np.array([-0.2, 0.0, 0.0]), 0.12)
+    by = dict(groups)
+    assert frozenset({0, 1}) in by  # the last carver alone would lose 0 here
+    assert set().union(*by) == {0, 1}
+    assert sum(by.values()) <= voxels
+    # Far from both boxes, near the earlier stage's voxels: only its carver, or nobody.
+    voxels, groups = log.sphere(grid, grid.point_of(np.array([1, 16, 16])), 0.05)
+    assert voxels > 0 and {m for g, _ in groups for m in g} == {7}
+    voxels, groups = log.sphere(grid, np.array([0.6, 0.0, 0.0]), 0.1)
+    assert voxels > 0 and groups == ()
 
 
 def test_max_failures_stops_after_that_many_rejected_fits_in_a_row():

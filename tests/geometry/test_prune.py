@@ -7,20 +7,22 @@ CFG = PruneConfig()
 V = 0.02
 
 
-def _history(rows):
-    """rows: (primitive id, untouched share, radius in voxels, {carver: voxels})."""
-    carver_row, carver_id, carver_voxels = [], [], []
-    for k, (_, _, _, carvers) in enumerate(rows):
-        for cid, n in carvers.items():
-            carver_row.append(k)
-            carver_id.append(cid)
-            carver_voxels.append(n)
+def _history(rows, voxels=10):
+    """rows: (primitive id, radius in voxels, [(updaters, voxels), ...]) per sphere."""
+    group_row, group_voxels, member_group, member_id = [], [], [], []
+    for k, (_, _, groups) in enumerate(rows):
+        for members, n in groups:
+            for m in members:
+                member_group.append(len(group_row))
+                member_id.append(m)
+            group_row.append(k)
+            group_voxels.append(n)
     return FillHistory(
-        center=np.zeros((len(rows), 3)), radius=np.array([r[2] * V for r in rows]),
+        center=np.zeros((len(rows), 3)), radius=np.array([r[1] * V for r in rows]),
         component_voxels=np.full(len(rows), 100), primitive=np.array([r[0] for r in rows]),
-        pruned=np.zeros(len(rows), bool), untouched=np.array([r[1] for r in rows]),
-        carver_row=np.array(carver_row, int), carver_id=np.array(carver_id, int),
-        carver_voxels=np.array(carver_voxels, int))
+        pruned=np.zeros(len(rows), bool), sphere_voxels=np.full(len(rows), voxels),
+        group_row=np.array(group_row, int), group_voxels=np.array(group_voxels, int),
+        member_group=np.array(member_group, int), member_id=np.array(member_id, int))
 
 
 def test_categories_from_the_update_history():
@@ -34,9 +36,9 @@ def test_categories_from_the_update_history():
 
 def test_hand_built_history_classifies_and_discards():
     # 0, 1: block/regrow mains. 2: an untouched region (main). 3: bridges 0 and 2 (both
-    # main). 4: leftover of 0 alone. 5: a large offcut. 6: updated only by the offcut 4.
-    rows = [(2, 0.9, 3.0, {}), (3, 0.3, 2.0, {0: 10, 2: 8}), (4, 0.2, 2.0, {0: 30}),
-            (5, 0.1, 4.0, {1: 40}), (-1, 0.0, 5.0, {0: 3}), (6, 0.2, 0.8, {4: 12})]
+    # main). 4: leftover of 0 alone. 5: a large offcut. 6: updated only by the offcut 5.
+    rows = [(2, 3.0, []), (3, 2.0, [({0}, 4), ({2}, 4)]), (4, 2.0, [({0}, 8)]),
+            (5, 4.0, [({1}, 9)]), (-1, 5.0, [({0}, 3)]), (6, 0.8, [({5}, 8)])]
     cats, kept = prune_history(_history(rows), {0, 1}, V, CFG)
     assert cats == {2: MAIN, 3: CONNECTOR, 4: OFFCUT, 5: OFFCUT, 6: OFFCUT}
     # Thresholds (voxels): main 1, connector 1.5, offcut 2.5.
@@ -47,8 +49,22 @@ def test_hand_built_history_classifies_and_discards():
     assert prune_history(_history(rows), {0, 1}, V, strict)[1] == set()
 
 
+def test_a_discarded_primitive_counts_as_never_having_carved():
+    # 2: an offcut of 0, discarded. 3: updated only by 2, so untouched as far as the kept
+    # primitives go: a main, kept at 1.2 voxels (as an offcut it would go). 4: voxels
+    # updated by 0 and then by 2 still count 0, so 4 bridges the mains 0 and 3.
+    rows = [(2, 2.0, [({0}, 8)]), (3, 1.2, [({2}, 8)]), (4, 2.0, [({0, 2}, 6), ({3}, 2)])]
+    cats, kept = prune_history(_history(rows), {0}, V, CFG)
+    assert cats == {2: OFFCUT, 3: MAIN, 4: CONNECTOR}
+    assert kept == {3, 4}
+    # Had 2 been kept it would be 3's only updater, and 3 an offcut below 2.5 voxels.
+    loose = PruneConfig(t_offcut=2.0)
+    cats, kept = prune_history(_history(rows), {0}, V, loose)
+    assert cats[3] == OFFCUT and 3 not in kept and 2 in kept
+
+
 def test_a_discarded_main_does_not_make_later_candidates_connectors():
-    rows = [(2, 0.9, 0.5, {}), (3, 0.2, 2.0, {0: 5, 2: 5})]
+    rows = [(2, 0.5, [({0}, 1)]), (3, 2.0, [({0}, 5), ({2}, 5)])]
     cats, kept = prune_history(_history(rows), {0}, V, CFG)
     assert cats[2] == MAIN and 2 not in kept
     assert cats[3] == OFFCUT and 3 not in kept
