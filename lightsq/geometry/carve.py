@@ -59,7 +59,7 @@ def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
     params : (shape, scale, rotation, translation)
     owner : (r, r, r) int32, optional
         When given, every interior voxel whose value the carving changed is marked
-        ``index``: the SDF update history residual pruning reads (§3.4).
+        ``index``: its last updater (``fill.UpdateLog`` keeps every one, for §3.4).
 
     Returns
     -------

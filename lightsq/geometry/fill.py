@@ -100,46 +100,35 @@ def _accept(field: Field, state: SQState, cfg: FillConfig):
 class UpdateLog:
     """Who updated each voxel: every primitive whose carving changed it, not just the last.
 
-    The earlier stages hand over only their last carver per voxel (``prior``); for this
-    fill's own primitives the log keeps each one's changed voxels over its carve box.
+    Each voxel holds the id of its set of updaters; carving a primitive moves its changed
+    voxels to the sets extended by it, so a sphere's groups are one count of set ids. The
+    earlier stages hand over only their last carver per voxel (``prior``).
     """
 
     def __init__(self, prior: np.ndarray):
-        self.prior = prior
-        self.records = []  # (index, lo (3,), hi (3,), changed bool block)
+        ids, inverse = np.unique(prior, return_inverse=True)
+        self.sets = [frozenset() if i < 0 else frozenset({int(i)}) for i in ids]
+        self.set_of = inverse.reshape(prior.shape).astype(np.int32)
 
     def add(self, owner: np.ndarray, grid: Grid, params, index: int):
         """Record the voxels the carving of primitive ``index`` just marked in ``owner``."""
         lo, hi = carve_box(grid, params)
         sl = tuple(slice(a, b) for a, b in zip(lo, hi))
-        self.records.append((index, np.array(lo), np.array(hi), owner[sl] == index))
+        changed = owner[sl] == index
+        block = self.set_of[sl]  # a view: written in place
+        old, inverse = np.unique(block[changed], return_inverse=True)
+        first = len(self.sets)
+        self.sets.extend(self.sets[k] | {index} for k in old)
+        block[changed] = first + inverse.reshape(-1)
 
     def sphere(self, grid: Grid, center, radius):
         """Voxels of a sphere and its updated ones grouped by their set of updaters."""
         lo, hi = grid.index_box(center - radius, center + radius)
-        pts = grid.centers(lo, hi)
-        inside = np.sum((pts - center) ** 2, axis=1) <= radius * radius
-        ijk = np.argwhere(inside.reshape([b - a for a, b in zip(lo, hi)])) + np.array(lo)
-        if len(ijk) == 0:
-            return 0, ()
-        cols, ids = [self.prior[tuple(ijk.T)]], [None]
-        for index, rlo, rhi, changed in self.records:
-            if np.any(rhi <= lo) or np.any(rlo >= hi):
-                continue
-            inbox = np.all((ijk >= rlo) & (ijk < rhi), axis=1)
-            flag = np.zeros(len(ijk), np.int32)
-            flag[inbox] = changed[tuple((ijk[inbox] - rlo).T)]
-            if flag.any():
-                cols.append(flag)
-                ids.append(index)
-        keys, counts = np.unique(np.stack(cols, axis=1), axis=0, return_counts=True)
-        groups = []
-        for key, n in zip(keys, counts):
-            members = {int(key[0])} if key[0] >= 0 else set()
-            members |= {ids[j] for j in range(1, len(ids)) if key[j]}
-            if members:
-                groups.append((frozenset(members), int(n)))
-        return len(ijk), tuple(groups)
+        inside = np.sum((grid.centers(lo, hi) - center) ** 2, axis=1) <= radius * radius
+        sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+        ids, counts = np.unique(self.set_of[sl].reshape(-1)[inside], return_counts=True)
+        groups = tuple((self.sets[k], int(n)) for k, n in zip(ids, counts) if self.sets[k])
+        return int(np.count_nonzero(inside)), groups
 
 
 def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray | None = None,

@@ -17,9 +17,10 @@ which keeps the classification total. A candidate is discarded when its inscribe
 "Updated by" means every primitive whose carving changed a voxel's value, not only the
 last one: a voxel carved by a main primitive and then again by a small offcut still
 counts its main updater. Pruning after the fill (:func:`prune_history`) treats a
-discarded primitive as if it had never carved, which is what skipping it inside the loop
-(the paper's mode) means: the voxels only it updated read as untouched and it is nobody's
-updater.
+discarded primitive as if it had never carved, as skipping it inside the loop (the
+paper's mode) would: the voxels only it updated read as untouched and it is nobody's
+updater. This approximates the loop; the components after it were still found in an SDF
+it had carved.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def keep(category: str, radius_voxels: float, cfg: PruneConfig) -> bool:
     return radius_voxels >= cfg.threshold(category)
 
 
-def sphere_updates(groups, voxels: int, live=None):
+def sphere_updates(groups, voxels: int, ignore=frozenset()):
     """Untouched share and updaters of a sphere from its voxel groups.
 
     Parameters
@@ -81,9 +82,8 @@ def sphere_updates(groups, voxels: int, live=None):
         The sphere's updated voxels grouped by the set of primitives that updated them.
     voxels : int
         Voxels the sphere covers.
-    live : container of int, optional
-        Primitives that count; the others are treated as never having carved. ``None``:
-        all count.
+    ignore : set of int
+        Primitives treated as never having carved (discarded ones).
 
     Returns
     -------
@@ -92,18 +92,21 @@ def sphere_updates(groups, voxels: int, live=None):
     """
     touched, carvers = 0, set()
     for members, n in groups:
-        counted = members if live is None else {m for m in members if m in live}
+        counted = members - ignore
         if counted:
             touched += n
             carvers |= counted
     return (1.0 - touched / voxels if voxels else 1.0), carvers
 
 
-def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig):
+def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig,
+                  forget_discarded: bool = True):
     """Classify every accepted fill candidate of a history, in fill order.
 
-    A candidate's updaters are the kept primitives only (see the module docstring), so
-    each decision depends on the ones before it, as in the fill loop.
+    With ``forget_discarded`` the primitives discarded so far are nobody's updaters (see
+    the module docstring), so each decision depends on the ones before it, as in the fill
+    loop; without, every primitive that carved counts (classification only, nothing gets
+    dropped: the "w/o pruning" labels).
 
     Parameters
     ----------
@@ -127,18 +130,19 @@ def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig):
     for g, (row, n) in enumerate(zip(np.asarray(history.group_row),
                                      np.asarray(history.group_voxels))):
         groups_of.setdefault(int(row), []).append((frozenset(members.get(g, ())), int(n)))
-    main, live = set(fixed_main), set(fixed_main)
+    main, discarded = set(fixed_main), set()
     categories, kept = {}, set()
     for row, pid in enumerate(np.asarray(history.primitive)):
         if pid < 0:
             continue
         untouched, carvers = sphere_updates(groups_of.get(row, ()),
-                                            int(history.sphere_voxels[row]), live)
+                                            int(history.sphere_voxels[row]), discarded)
         cat = classify(untouched, carvers, main.__contains__, cfg)
         categories[int(pid)] = cat
         if keep(cat, float(history.radius[row]) / voxel, cfg):
             kept.add(int(pid))
-            live.add(int(pid))
             if cat == MAIN:
                 main.add(int(pid))
+        elif forget_discarded:
+            discarded.add(int(pid))
     return categories, kept

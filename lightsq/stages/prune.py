@@ -24,13 +24,13 @@ class ResidualPrune(Stage):
 
     This post-hoc mode differs from the paper, which skips a component inside the fill
     loop so later fits see it unfilled; that exact mode is the fill's ``prune_in_loop``.
-    What it can mirror it does: a discarded primitive counts as never having carved, so
-    the candidates after it are classified as the loop would have classified them.
+    It approximates that mode where it can: a discarded primitive counts as never having
+    carved when the candidates after it are classified.
     """
 
     inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 2
+    version = 3
 
     p_main: float = 0.5
     p_connector: float = 0.5
@@ -44,7 +44,8 @@ class ResidualPrune(Stage):
         cfg = PruneConfig(self.p_main, self.p_connector, self.p_offcut,
                           self.t_main, self.t_connector, self.t_offcut)
         fixed = {p.id for p in filled_primitives if p.stage in ("block", "regrow")}
-        categories, kept = prune_history(fill_history, fixed, grid.voxel, cfg)
+        categories, kept = prune_history(fill_history, fixed, grid.voxel, cfg,
+                                         forget_discarded=self.discard)
         out = []
         for p in filled_primitives:
             if p.id in fixed:

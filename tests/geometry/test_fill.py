@@ -5,6 +5,8 @@ from lightsq.geometry import superquadric as sq
 from lightsq.geometry.carve import carve_into
 from lightsq.geometry.fill import FillConfig, UpdateLog, carving_fill
 from lightsq.geometry.grid import Grid
+from lightsq.geometry.prune import PruneConfig, prune_history
+from lightsq.stages.history import FillHistory
 
 
 def _field(grid, prims):
@@ -62,23 +64,66 @@ def test_update_log_keeps_every_updater_of_a_voxel():
     slab = (np.array([0.1, 0.1]), np.array([0.8, 0.4, 0.4]), np.eye(3), np.zeros(3))
     sdf = _field(grid, [slab]).astype(np.float32)
     prior = np.full(grid.shape, -1, np.int32)
-    prior[:2] = 7  # an earlier stage's carver, handed over as the owner array
+    prior[:12] = 7  # an earlier stage's carver, handed over as the owner array
     owner, log = prior.copy(), UpdateLog(prior.copy())
     boxes = [(np.array([0.1, 0.1]), np.array([0.3, 0.35, 0.35]), np.eye(3), np.array([-0.45, 0, 0])),
              (np.array([0.1, 0.1]), np.array([0.2, 0.35, 0.35]), np.eye(3), np.array([-0.05, 0, 0]))]
+    changed = []
     for index, params in enumerate(boxes):
         carve_into(sdf, grid, params, owner, index)
+        changed.append(owner == index)
         log.add(owner, grid, params, index)
-    voxels, groups = log.sphere(grid, np.array([-0.2, 0.0, 0.0]), 0.12)
-    by = dict(groups)
-    assert frozenset({0, 1}) in by  # the last carver alone would lose 0 here
-    assert set().union(*by) == {0, 1}
-    assert sum(by.values()) <= voxels
-    # Far from both boxes, near the earlier stage's voxels: only its carver, or nobody.
-    voxels, groups = log.sphere(grid, grid.point_of(np.array([1, 16, 16])), 0.05)
-    assert voxels > 0 and {m for g, _ in groups for m in g} == {7}
-    voxels, groups = log.sphere(grid, np.array([0.6, 0.0, 0.0]), 0.1)
-    assert voxels > 0 and groups == ()
+    # Brute force: the updater set of every voxel, counted over the sphere.
+    pts = grid.centers().reshape(grid.shape + (3,))
+    for center, radius in (((-0.2, 0.0, 0.0), 0.12), ((-0.3, 0.1, 0.0), 0.2), ((0.6, 0, 0), 0.1)):
+        ball = np.sum((pts - np.array(center)) ** 2, axis=-1) <= radius ** 2
+        expected = {}
+        for v in zip(*np.nonzero(ball)):
+            members = frozenset(({7} if prior[v] >= 0 else set())
+                                | {i for i in (0, 1) if changed[i][v]})
+            if members:
+                expected[members] = expected.get(members, 0) + 1
+        voxels, groups = log.sphere(grid, np.array(center), radius)
+        assert voxels == np.count_nonzero(ball)
+        assert dict(groups) == expected
+    groups = dict(log.sphere(grid, np.array([-0.2, 0.0, 0.0]), 0.12)[1])
+    assert frozenset({0, 1}) in groups  # the last carver alone would lose 0 here
+    assert log.sphere(grid, np.array([0.6, 0.0, 0.0]), 0.1)[1] == ()
+
+
+def _three_parts(grid):
+    R = sq.rotation_from_increment(np.eye(3), np.array([0.0, 0.0, 0.4]))
+    return _field(grid, [
+        (np.array([0.3, 0.3]), np.array([0.5, 0.3, 0.3]), np.eye(3), np.array([-0.2, 0, 0])),
+        (np.array([1.0, 1.0]), np.full(3, 0.3), np.eye(3), np.array([0.45, 0.1, 0])),
+        (np.array([0.5, 0.5]), np.array([0.3, 0.1, 0.1]), R, np.array([-0.2, 0.4, 0.1]))])
+
+
+def test_fill_history_names_earlier_stages_and_every_earlier_fill_primitive():
+    grid = Grid(40)
+    sdf = _three_parts(grid).astype(np.float32)
+    owner = np.full(grid.shape, -1, np.int32)
+    block = (np.array([0.3, 0.3]), np.array([0.45, 0.28, 0.28]), np.eye(3), np.array([-0.2, 0, 0]))
+    carve_into(sdf, grid, block, owner, 0)  # an earlier stage's primitive 0
+    res = carving_fill(sdf, grid, FillConfig(), owner=owner, start_index=1)
+    assert res.attempts[0].primitive == 1
+    named = [set().union(*(g for g, _ in a.sphere_groups)) for a in res.attempts]
+    assert any(0 in n for n in named)
+    assert any(n - {0} for n in named[1:])  # later spheres see this fill's own carving
+    assert any(len(g) > 1 for a in res.attempts for g, _ in a.sphere_groups)
+
+
+def test_post_hoc_pruning_of_an_in_loop_history_agrees_with_the_loop():
+    # In-loop pruning skips some candidates; classifying its packed history afterwards
+    # with the same thresholds gives every kept primitive the loop's category.
+    grid = Grid(40)
+    res = carving_fill(_three_parts(grid), grid, FillConfig(prune=PruneConfig()))
+    assert any(a.pruned for a in res.attempts)
+    history = FillHistory.from_attempts(res.attempts)
+    cats, kept = prune_history(history, set(), grid.voxel, PruneConfig())
+    accepted = {a.primitive: a.category for a in res.attempts if a.accepted}
+    assert cats == accepted
+    assert kept == set(accepted)
 
 
 def test_max_failures_stops_after_that_many_rejected_fits_in_a_row():

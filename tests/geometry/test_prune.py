@@ -68,3 +68,10 @@ def test_a_discarded_main_does_not_make_later_candidates_connectors():
     cats, kept = prune_history(_history(rows), {0}, V, CFG)
     assert cats[2] == MAIN and 2 not in kept
     assert cats[3] == OFFCUT and 3 not in kept
+
+
+def test_without_discarding_every_updater_counts():
+    # The "w/o pruning" labels: 2 would be discarded, but it stays and updated 3.
+    rows = [(2, 2.0, [({0}, 8)]), (3, 1.2, [({2}, 8)])]
+    cats, _ = prune_history(_history(rows), {0}, V, CFG, forget_discarded=False)
+    assert cats == {2: OFFCUT, 3: OFFCUT}
