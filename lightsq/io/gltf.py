@@ -51,9 +51,11 @@ class GLTFError(ValueError):
 def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Area-weighted vertex normals ``(v, 3)``; well defined at the poles too."""
     fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    vn = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(vn, faces[:, k], fn)
+    # Corner by corner, face by face: the order np.add.at over the three columns sums in.
+    corners = faces.T.ravel()
+    weights = np.tile(fn, (3, 1))
+    vn = np.stack([np.bincount(corners, weights[:, k], len(vertices)) for k in range(3)], axis=1)
+    vn = vn.astype(vertices.dtype, copy=False)
     length = np.linalg.norm(vn, axis=1)
     flat = length <= 1e-300
     if flat.any():

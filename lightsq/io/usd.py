@@ -53,15 +53,19 @@ def primitives_usda(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) 
            f'def Xform "{ns}"', "{",
            f"    custom double3 {ns}:frameCenter = {_tuple(center)}",
            f"    custom double {ns}:frameScale = {_num(s)}"]
+    topology = {}  # every primitive shares one triangle list: its text is made once
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
+        if id(f) not in topology:
+            topology[id(f)] = (f, ", ".join(["3"] * len(f)), ", ".join(map(str, f.ravel().tolist())))
+        _, counts, indices = topology[id(f)]
         v = (center + s * v).astype(np.float32)
         rot = ", ".join(_tuple(row) for row in prim.rotation)
         volume = superquadric.volume(prim.shape, prim.scale) * s ** 3
         out += ["", f'    def Mesh "sq_{prim.id}_{prim.stage}"', "    {",
                 f"        float3[] extent = [{_points(np.stack([v.min(0), v.max(0)]))}]",
-                f"        int[] faceVertexCounts = [{', '.join(['3'] * len(f))}]",
-                f"        int[] faceVertexIndices = [{', '.join(map(str, f.ravel().tolist()))}]",
+                f"        int[] faceVertexCounts = [{counts}]",
+                f"        int[] faceVertexIndices = [{indices}]",
                 f'        custom token {ns}:category = "{prim.category}"',
                 f"        custom int {ns}:id = {int(prim.id)}",
                 f"        custom matrix3d {ns}:rotation = ( {rot} )",
@@ -90,4 +94,4 @@ def _tuple(values) -> str:
 
 def _points(v: np.ndarray) -> str:
     """float32 points; 9 significant digits read back to the same float32."""
-    return ", ".join(f"({x:.9g}, {y:.9g}, {z:.9g})" for x, y, z in v.tolist())
+    return ", ".join(["(%.9g, %.9g, %.9g)"] * len(v)) % tuple(v.ravel().tolist())
