@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .occupancy import index_box
 from .superquadric import radial_sdf as _radial_sdf
 
 
@@ -43,9 +44,7 @@ def truncate(sdf: np.ndarray, tau: float) -> np.ndarray:
 
 def carve_box(grid, params):
     """Index box ``[lo, hi)`` outside which carving ``params`` changes nothing."""
-    _, scale, R, t = params
-    half = np.abs(np.asarray(R)) @ np.asarray(scale) + 2 * grid.voxel
-    return grid.index_box(np.asarray(t) - half, np.asarray(t) + half)
+    return index_box(params, grid, pad=2 * grid.voxel)
 
 
 def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,

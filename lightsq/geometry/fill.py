@@ -148,7 +148,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     """
     carved = np.array(sdf, dtype=np.float32, copy=True)
     owner = np.full(grid.shape, -1, np.int32) if owner is None else np.array(owner, np.int32)
-    updates = UpdateLog(owner.copy())
+    updates = UpdateLog(owner)  # reads the earlier stages' carvers before the loop writes
     skip = np.zeros(grid.shape, dtype=bool)
     field = Field(carved, grid)
     V = grid.voxel

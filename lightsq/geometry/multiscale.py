@@ -229,12 +229,12 @@ def worst_fits(primitives, sdf: np.ndarray, grid: Grid, k: int, measure: str = "
     misfit volume itself, which grows with a primitive's size and so picks the largest
     primitives, often well-fitted plates that no finer fit improves.
     """
+    if measure not in MEASURES:
+        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     err = local_errors(primitives, sdf, grid).astype(np.float64)
     if measure == "mean":
         area = np.array([sq.surface_area(p[0], p[1]) for p in primitives]) / grid.voxel ** 2
         err = err / np.maximum(area, 1e-12)
-    elif measure not in MEASURES:
-        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     return sorted(int(i) for i in np.argsort(-err, kind="stable")[: int(k)])
 
 

@@ -14,11 +14,11 @@ from . import superquadric as sq
 from .grid import Grid
 
 
-def index_box(params, grid: Grid):
+def index_box(params, grid: Grid, pad: float = 0.0):
     """Index box ``[lo, hi)`` of the voxels whose centres may be inside ``params``
-    (``(shape, scale, rotation, translation)``)."""
+    (``(shape, scale, rotation, translation)``) grown by ``pad`` (normalized units)."""
     _, a, R, t = params
-    half = np.abs(np.asarray(R)) @ np.asarray(a)
+    half = np.abs(np.asarray(R)) @ np.asarray(a) + pad
     return grid.index_box(np.asarray(t) - half, np.asarray(t) + half)
 
 

@@ -111,8 +111,8 @@ def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig,
     Parameters
     ----------
     history : FillHistory-like
-        Arrays ``radius``, ``primitive``, ``sphere_voxels`` and the sparse group tables
-        ``group_row``, ``group_voxels`` and ``member_group``, ``member_id``.
+        Arrays ``radius``, ``primitive``, ``sphere_voxels`` and ``groups()``, each row's
+        updated voxels grouped by their set of updaters.
     fixed_main : set of int
         Ids that are main whatever the history says (block and regrow primitives).
     voxel : float
@@ -123,13 +123,7 @@ def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig,
     categories : dict id -> category (accepted candidates only)
     kept : set of ids that survive
     """
-    members = {}
-    for g, cid in zip(np.asarray(history.member_group), np.asarray(history.member_id)):
-        members.setdefault(int(g), set()).add(int(cid))
-    groups_of = {}
-    for g, (row, n) in enumerate(zip(np.asarray(history.group_row),
-                                     np.asarray(history.group_voxels))):
-        groups_of.setdefault(int(row), []).append((frozenset(members.get(g, ())), int(n)))
+    groups_of = history.groups()
     main, discarded = set(fixed_main), set()
     categories, kept = {}, set()
     for row, pid in enumerate(np.asarray(history.primitive)):

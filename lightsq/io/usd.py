@@ -53,12 +53,12 @@ def primitives_usda(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) 
            f'def Xform "{ns}"', "{",
            f"    custom double3 {ns}:frameCenter = {_tuple(center)}",
            f"    custom double {ns}:frameScale = {_num(s)}"]
-    topology = {}  # every primitive shares one triangle list: its text is made once
+    counts = indices = None
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
-        if id(f) not in topology:
-            topology[id(f)] = (f, ", ".join(["3"] * len(f)), ", ".join(map(str, f.ravel().tolist())))
-        _, counts, indices = topology[id(f)]
+        if indices is None:  # the triangles depend on the resolution only: text made once
+            counts = ", ".join(["3"] * len(f))
+            indices = ", ".join(map(str, f.ravel().tolist()))
         v = (center + s * v).astype(np.float32)
         rot = ", ".join(_tuple(row) for row in prim.rotation)
         volume = superquadric.volume(prim.shape, prim.scale) * s ** 3

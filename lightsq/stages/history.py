@@ -66,6 +66,16 @@ class FillHistory:
             member_id=np.array(member_id, dtype=np.int64),
         )
 
+    def groups(self) -> dict:
+        """The group tables unpacked: row -> ``[(frozenset of updaters, voxels), ...]``."""
+        members = {}
+        for g, cid in zip(self.member_group.tolist(), self.member_id.tolist()):
+            members.setdefault(g, set()).add(cid)
+        rows = {}
+        for g, (row, n) in enumerate(zip(self.group_row.tolist(), self.group_voxels.tolist())):
+            rows.setdefault(row, []).append((frozenset(members.get(g, ())), n))
+        return rows
+
 
 @dataclass(frozen=True)
 class PartGraph:
