@@ -33,12 +33,23 @@ def browser():
         b.close()
 
 
+#: Holds every animation frame until ``window.releaseFrames()``: the page is then "ready"
+#: before it has drawn anything, as on a slow machine.
+HOLD_FRAMES = """
+window.heldFrames = [];
+window.requestAnimationFrame = (cb) => window.heldFrames.push(cb);
+window.releaseFrames = () => { const t = performance.now(); window.heldFrames.splice(0).forEach((cb) => cb(t)); };
+"""
+
+
 class Page:
     """One tab on the viewer, recording errors and every URL it asks for."""
 
-    def __init__(self, browser, url, artifacts):
+    def __init__(self, browser, url, artifacts, init_script=None):
         self.artifacts = artifacts
         self.page = browser.new_page(viewport={"width": 1280, "height": 800})
+        if init_script:
+            self.page.add_init_script(init_script)
         self.errors, self.requests = [], []
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
@@ -106,6 +117,20 @@ def test_page_draws_every_primitive_and_a_click_selects_one(browser, serve, smal
     assert shot.stat().st_size > 10_000
     # Offline: nothing but this server was asked for.
     assert all(u.startswith(s.url) or u.startswith(("data:", "blob:")) for u in page.requests), page.requests
+    assert not page.errors, page.errors
+
+
+def test_a_click_picks_what_is_drawn_even_before_the_first_frame(browser, serve, small_run, artifacts):
+    """Picking must use the matrices the next frame draws with, not the ones before it."""
+    s = serve(small_run)
+    page = Page(browser, s.url, artifacts, init_script=HOLD_FRAMES)
+    prims = load_primitives(small_run / "primitives.json").primitives
+    pid = _visible_pid(page, prims)  # computed while no frame has been drawn
+    point = page.js(f"window.lightsqViewer.screenPoint({pid})")
+    assert page.js("window.heldFrames.length") > 0, "the page drew without asking for a frame"
+    page.js("window.releaseFrames()")
+    page.page.mouse.click(point["x"], point["y"])
+    assert page.js("window.lightsqViewer.selected()") == pid
     assert not page.errors, page.errors
 
 

@@ -113,6 +113,7 @@ async function loadParts(index) {
 }
 
 function frameCamera() {
+  resize();  // the aspect of the canvas as laid out now, not as last observed
   const box = new THREE.Box3();
   for (const root of state.roots) box.expandByObject(root);
   if (box.isEmpty()) return;
@@ -322,7 +323,10 @@ async function refine() {
 // ------------------------------------------------------------------ picking
 const raycaster = new THREE.Raycaster();
 
+// World matrices are otherwise brought up to date only when a frame is drawn; picking
+// before that frame would hit what the frame is about to replace.
 function pickAt(clientX, clientY) {
+  scene.updateMatrixWorld();
   const rect = canvas.getBoundingClientRect();
   const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
   raycaster.setFromCamera(ndc, camera);
@@ -348,6 +352,7 @@ canvas.addEventListener('pointerup', (e) => {
 function screenPoint(id) {
   const p = state.prims.get(id);
   if (!p || !p.object.visible) return null;
+  scene.updateMatrixWorld();
   const rect = canvas.getBoundingClientRect();
   const centre = new THREE.Box3().setFromObject(p.object).getCenter(new THREE.Vector3());
   const candidates = [centre];
