@@ -41,6 +41,7 @@ from pathlib import Path
 from urllib.parse import unquote
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from lightsq.geometry import superquadric
 from lightsq.io.gltf import GLTFError, _Buffers, _colour, _json, _node_matrix, _triangles, _vertex_normals, parse_glb
@@ -88,15 +89,41 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
     p = abstraction.frame.to_normalized(centroids)
     owner = np.full(len(p), -1, dtype=np.int64)
     best = np.full(len(p), np.inf)
-    for k, prim in enumerate(abstraction.primitives):
-        # The surface lies in the primitive's box, so phi = |p - t| - r_surface >=
-        # |p - t| - |a|: faces that bound says it cannot win are skipped (same result).
-        bound = np.linalg.norm(p - prim.t, axis=1) - float(np.linalg.norm(prim.a))
-        cand = np.flatnonzero(bound < best)
-        phi = superquadric.radial_sdf(p[cand], *prim.params())
-        closer = phi < best[cand]
-        owner[cand[closer]], best[cand[closer]] = k, phi[closer]
+    prims = abstraction.primitives
+    if prims:
+        for rows in range(0, len(p), _CHUNK):
+            part = slice(rows, rows + _CHUNK)
+            owner[part], best[part] = _nearest(p[part], prims)
     return owner, best * float(abstraction.frame.scale)
+
+
+#: Faces per block in :func:`face_owners` (bounds the (faces, primitives) table).
+_CHUNK = 16384
+
+
+def _nearest(p: np.ndarray, prims) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the smallest radial SDF at each point (the first on ties), and its value.
+
+    A primitive's surface lies in its box, so ``phi >= |p - t| - |a|``. Each point first
+    takes the primitive with the lowest such bound, nearly always its owner; the bound
+    then rules out almost every other primitive before its SDF is evaluated.
+    """
+    centres = np.array([q.t for q in prims], dtype=np.float64)
+    reach = np.array([np.linalg.norm(q.a) for q in prims])
+    bound = cdist(p, centres) - reach
+    owner = np.argmin(bound, axis=1)
+    best = np.empty(len(p))
+    for k in np.unique(owner):
+        mine = np.flatnonzero(owner == k)
+        best[mine] = superquadric.radial_sdf(p[mine], *prims[k].params())
+    bound[np.arange(len(p)), owner] = np.inf
+    ks, faces = np.nonzero((bound <= best[:, None]).T)  # grouped by primitive, in order
+    for k, at in zip(*np.unique(ks, return_index=True), strict=True):
+        cand = faces[at:at + np.searchsorted(ks[at:], k, side="right")]
+        phi = superquadric.radial_sdf(p[cand], *prims[k].params())
+        wins = (phi < best[cand]) | ((phi == best[cand]) & (k < owner[cand]))
+        owner[cand[wins]], best[cand[wins]] = k, phi[wins]
+    return owner, best
 
 
 def fit_errors(owner: np.ndarray, phi: np.ndarray, area: np.ndarray, n: int) -> np.ndarray:

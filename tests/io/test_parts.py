@@ -107,6 +107,28 @@ def test_faces_go_to_the_part_they_lie_on():
     assert np.abs(phi).max() < 0.1 * FRAME.scale  # the surface lies on the parts
 
 
+def test_ownership_is_the_smallest_radial_sdf_first_on_ties(monkeypatch):
+    """Against every primitive's SDF at every centroid, in blocks smaller than the input."""
+    from lightsq.geometry import superquadric
+    from lightsq.io import parts
+
+    rng = np.random.default_rng(3)
+    prims = [Primitive.make(i, rng.uniform(0.2, 1.8, 2), rng.uniform(0.05, 0.4, 3),
+                            Rotation.random(random_state=i).as_matrix(), rng.uniform(-0.8, 0.8, 3))
+             for i in range(12)]
+    prims.append(Primitive.make(12, *prims[5].params()[:2], prims[5].rotation, prims[5].translation))  # a twin
+    ab = Abstraction(FRAME, tuple(prims))
+    v = FRAME.to_world(rng.uniform(-1.2, 1.2, (3000, 3)))
+    f = np.arange(3000).reshape(-1, 3)
+    monkeypatch.setattr(parts, "_CHUNK", 128)
+    owner, phi = face_owners(v, f, ab)
+    p = FRAME.to_normalized(v[f].mean(axis=1))
+    every = np.stack([superquadric.radial_sdf(p, *q.params()) for q in prims], axis=1)
+    assert np.array_equal(owner, np.argmin(every, axis=1))
+    np.testing.assert_allclose(phi, every.min(axis=1) * FRAME.scale, rtol=1e-12)
+    assert not (owner == 12).any() and (owner == 5).any()  # the twin loses every tie
+
+
 def test_a_primitive_that_owns_no_face_has_no_node():
     v, f, ab = _snowman()
     far = Primitive.make(9, (1, 1), (0.1, 0.1, 0.1), np.eye(3), (0, 0, 8.0))
