@@ -11,6 +11,7 @@ from . import superquadric as sq
 from .carve import carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
+from .occupancy import each_inside
 
 
 def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: int = 8):
@@ -43,12 +44,24 @@ def _covers(field: Field, state: SQState, min_voxels: int) -> bool:
     return int(np.count_nonzero(cov & (vals < 0))) >= min_voxels
 
 
+def _part_iou(labels: np.ndarray, label: int, n_part: int, state: SQState, grid: Grid) -> float:
+    """Voxel IoU of a superquadric and the part ``label`` (``n_part`` voxels)."""
+    both = inside = 0
+    for sl, mask in each_inside([state.params()], grid):
+        both, inside = int(np.count_nonzero(mask & (labels[sl] == label))), int(np.count_nonzero(mask))
+    union = inside + n_part - both
+    return both / union if union else 0.0
+
+
 def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
-              min_voxels: int = 20):
+              min_voxels: int = 20, min_part_iou: float = 0.0, settle_ties: bool = False):
     """Fit one superquadric (K = 1) to each part on that part's own SDF.
 
     Parts are visited largest first; a part whose fit covers fewer than ``min_voxels`` of
-    its voxels gets no primitive (the fill stage takes care of it).
+    its voxels, or matches the part with a voxel IoU below ``min_part_iou``, gets no
+    primitive ("at most K"): the fill stage takes care of it. One superquadric cannot
+    stand for a part the split left far from convex. ``settle_ties`` is
+    :func:`moment_init`'s.
 
     Returns
     -------
@@ -66,10 +79,14 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
         pts = grid.centers(lo, hi)
         flat = values.reshape(-1)
         k = int(np.argmin(flat))
-        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel, reach=np.inf)
+        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel, reach=np.inf,
+                           settle_ties=settle_ties)
         state = fit_superquadric(field, init, cfg)
         if not _covers(field, state, min_voxels):
             state = init if _covers(field, init, min_voxels) else None
+        if state is not None and min_part_iou > 0 and _part_iou(
+                labels, label, int(counts[ids == label][0]), state, grid) < min_part_iou:
+            state = None
         if state is not None:
             found.append(state.params())
             owners.append(label)

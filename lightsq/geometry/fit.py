@@ -75,7 +75,7 @@ def box_of(state: SQState, pad: float):
 
 
 def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: float,
-                reach: float | None = None) -> SQState:
+                reach: float | None = None, settle_ties: bool = False) -> SQState:
     """Initial superquadric from the second moments of ``points`` near ``center``.
 
     Parameters
@@ -90,6 +90,9 @@ def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: fl
         Only voxels this close to the centre count; default ``2 radius + 2 voxels``, the
         neighbourhood of a fill component's deepest point. ``inf`` uses all of them (a
         near-convex part of the block stage).
+    settle_ties : bool
+        Turn axes whose moments tie to the smallest bounding rectangle of the points
+        (:func:`_settle_ties`); for a whole part's start (block stage).
 
     Notes
     -----
@@ -103,10 +106,36 @@ def moment_init(points: np.ndarray, center: np.ndarray, radius: float, voxel: fl
     mean = near.mean(axis=0)
     cov = np.cov((near - mean).T) + np.eye(3) * (voxel * voxel / 12.0)
     vals, vecs = np.linalg.eigh(cov)
+    if settle_ties:
+        vecs = _settle_ties(near - mean, vals, vecs)
     if np.linalg.det(vecs) < 0:
         vecs[:, 0] = -vecs[:, 0]
     scales = np.maximum(np.sqrt(3.0 * np.maximum(vals, 0.0)), max(radius, voxel))
     return SQState(np.ones(2), np.log(scales), vecs, mean)
+
+
+def _settle_ties(d: np.ndarray, vals: np.ndarray, vecs: np.ndarray, tol: float = 0.1,
+                 steps: int = 36) -> np.ndarray:
+    """Principal axes where the second moments leave them free.
+
+    Two moments within ``tol`` of each other (a square plate, a square bar) let the axes
+    turn freely in their plane, and a box fitted from a turned start settles as a
+    diamond. Each such pair is turned to the angle, of ``steps`` in a quarter turn, whose
+    bounding rectangle of the points ``d`` (relative to their mean) is smallest: the
+    sides of a square, any angle for a disc.
+    """
+    vecs = vecs.copy()
+    theta = np.linspace(0.0, 0.5 * np.pi, steps, endpoint=False)
+    c, s = np.cos(theta), np.sin(theta)
+    for i, j in ((1, 2), (0, 1)):
+        if vals[j] - vals[i] > tol * vals[j]:
+            continue
+        x, y = d @ vecs[:, i], d @ vecs[:, j]
+        xr, yr = np.outer(x, c) + np.outer(y, s), np.outer(y, c) - np.outer(x, s)
+        k = int(np.argmin(np.ptp(xr, axis=0) * np.ptp(yr, axis=0)))
+        u, w = vecs[:, i].copy(), vecs[:, j].copy()
+        vecs[:, i], vecs[:, j] = c[k] * u + s[k] * w, c[k] * w - s[k] * u
+    return vecs
 
 
 def _weights(res, target, sigma2, cfg: FitConfig):

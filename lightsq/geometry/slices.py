@@ -223,7 +223,8 @@ def saliency_scores(sdf: np.ndarray, *, alpha: float = 0.7, sign: str = "positiv
                        n.astype(np.int64), ok)
 
 
-def _refined(area: np.ndarray, ok: np.ndarray, i: int, window: int, rho: float = 0.2) -> int:
+def _refined(area: np.ndarray, ok: np.ndarray, i: int, window: int, rho: float = 0.2,
+             steps: bool = False) -> int:
     """Face at which the area-term candidate slice ``i`` meets the neighbouring part.
 
     From slice ``i`` walk (at most ``window`` slices) towards the side whose area differs
@@ -232,26 +233,36 @@ def _refined(area: np.ndarray, ok: np.ndarray, i: int, window: int, rho: float =
     that looks like slice ``i`` from the other part. On a kink this is a face of slice ``i``
     itself; on a step, the step (the kernel peaks 1.5 slices away from it). Falls back to
     ``i`` when the face found is not admissible.
+
+    With ``steps``, a walk that ends on no step (the face's jump ``|A_f - A_{f-1}|`` is at
+    most ``rho A_i``) gives way to the largest jump within ``window`` of slice ``i`` when
+    one exceeds ``rho A_i`` (ties: the nearer face): where the narrow side tapers, as a
+    head under a hat brim does, the walk follows the taper away from the step.
     """
     if window <= 0:
         return i
     r = len(area)
     a = area.astype(np.float64)
     at = lambda j: a[j] if 0 <= j < r else 0.0   # noqa: E731
+    face = i
     step = 0
     for dist in range(1, window + 2):
         lo, hi = abs(at(i - dist) - a[i]), abs(at(i + dist) - a[i])
         if lo != hi:
             step = 1 if hi > lo else -1
             break
-    if step == 0:
-        return i
-    j = i
-    for _ in range(window):
-        if abs(at(j + step) - a[i]) > rho * a[i]:
-            break
-        j += step
-    face = j + 1 if step > 0 else j
+    if step != 0:
+        j = i
+        for _ in range(window):
+            if abs(at(j + step) - a[i]) > rho * a[i]:
+                break
+            j += step
+        face = j + 1 if step > 0 else j
+    jump = lambda f: abs(at(f) - at(f - 1))       # noqa: E731
+    if steps and jump(face) <= rho * a[i]:
+        found = [f for f in range(i - window, i + window + 2) if 0 < f < r and ok[f] and jump(f) > rho * a[i]]
+        if found:
+            face = max(found, key=lambda f: (jump(f), -abs(f - i)))
     return face if 0 <= face < r and ok[face] else i
 
 
@@ -273,7 +284,7 @@ def _select(candidates, k: int, spacing: int, per_axis: bool, grid: Grid) -> lis
 def saliency_planes(sdf: np.ndarray, grid: Grid, *, alpha: float = 0.7, k: int = 6,
                     min_spacing: float = 0.1, per_axis: bool = True,
                     normalize: str = "global", sign: str = "positive", refine: int = 2,
-                    margin: int = 3) -> list[Plane]:
+                    refine_steps: bool = False, margin: int = 3) -> list[Plane]:
     """Top-``K`` structural-saliency planes (§3.3.1, ``M_i``, ``Delta N_i``, ``S_i``).
 
     Parameters
@@ -295,6 +306,9 @@ def saliency_planes(sdf: np.ndarray, grid: Grid, *, alpha: float = 0.7, k: int =
         Which part of ``M_i`` marks a junction.
     refine : int
         Snap each candidate to the strongest area change within this many faces.
+    refine_steps : bool
+        Let a step of the area within ``refine`` win over a walk that found none
+        (:func:`_refined`).
     margin : int
         Interior slices required on each side of a plane.
 
@@ -311,7 +325,7 @@ def saliency_planes(sdf: np.ndarray, grid: Grid, *, alpha: float = 0.7, k: int =
         for i in np.nonzero(ok[a] & (scores[a] > 0))[0]:
             face = int(i)
             if m_part[a, i] > 0:              # the area term is slice-centred: localise it
-                face = _refined(areas[a], ok[a], face, refine)
+                face = _refined(areas[a], ok[a], face, refine, steps=refine_steps)
             cands.append((float(scores[a, i]), a, face))
     spacing = max(1, int(round(min_spacing / grid.voxel)))
     return _select(cands, k, spacing, per_axis, grid)

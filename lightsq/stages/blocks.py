@@ -23,11 +23,14 @@ class Block(FitParams, Stage):
     version = 2
 
     min_voxels: int = 20
+    min_part_iou: float = 0.0
+    settle_ties: bool = False
 
     def __call__(self, merged_parts, sdf, grid):
         with threadpool_limits(1):
             found, _ = block_fit(np.asarray(merged_parts), np.asarray(sdf), grid,
-                                 self.fit_config(), self.min_voxels)
+                                 self.fit_config(), self.min_voxels, self.min_part_iou,
+                                 self.settle_ties)
         return {"block_primitives": tuple(Primitive.make(i, *p, stage="block", category="main")
                                     for i, p in enumerate(found))}
 

@@ -33,11 +33,13 @@ class SaliencyPlanes(Stage):
     per_axis: bool = True
     normalize: str = "global"
     sign: str = "positive"
+    refine_steps: bool = False
 
     def __call__(self, sdf, grid):
         planes = saliency_planes(np.asarray(sdf), grid, alpha=self.alpha, k=self.k,
                                  min_spacing=self.min_spacing, per_axis=self.per_axis,
-                                 normalize=self.normalize, sign=self.sign)
+                                 normalize=self.normalize, sign=self.sign,
+                                 refine_steps=self.refine_steps)
         return {"planes": tuple(planes)}
 
 

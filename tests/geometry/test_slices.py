@@ -44,6 +44,24 @@ def test_step_is_localised_on_the_step_face():
     assert unrefined[0].index != 30                    # the raw kernel peak is off the step
 
 
+def test_a_step_above_a_tapering_side_can_win_the_localisation():
+    # A head (sphere) tapering into a hat (slab) sunk onto it: the area shrinks slice by
+    # slice towards the hat, then jumps. The kink walk follows the taper; with
+    # refine_steps the plane goes on the jump.
+    g = Grid(64)
+    P = g.centers().reshape(g.shape + (3,))
+    head = np.linalg.norm(P - [0, 0, -0.1], axis=-1) - 0.45
+    hat = np.max(np.abs(P - [0, 0, 0.35]) - [0.42, 0.42, 0.12], axis=-1)
+    sdf = np.minimum(head, hat)
+    a = slice_areas(sdf < 0, 2).astype(float)
+    step = 39                                           # first slice of the hat
+    assert a[step] > 1.5 * a[step - 1] and a[step - 1] < a[step - 2] < a[step - 3]
+    walk = [p for p in saliency_planes(sdf, g) if p.axis == 2]
+    steps = [p for p in saliency_planes(sdf, g, refine_steps=True) if p.axis == 2]
+    assert walk and walk[0].index != step
+    assert steps and steps[0].index == step
+
+
 def test_convex_shapes_get_no_planes():
     g = Grid(48)
     P = g.centers().reshape(g.shape + (3,))

@@ -6,3 +6,4 @@ per_axis: true      # ... per axis (true) or overall (false)
 min_spacing: 0.1    # delta, normalized units, between planes on one axis (Appendix)
 normalize: global   # how M_i and dN_i are scaled to [0, 1]: global | per_axis
 sign: positive      # which M_i count: positive (area dips, necks) | abs
+refine_steps: false # a step of the area near a candidate wins over a walk that found none
