@@ -45,12 +45,13 @@ def _covers(field: Field, state: SQState, min_voxels: int) -> bool:
 
 
 def _part_iou(labels: np.ndarray, label: int, n_part: int, state: SQState, grid: Grid) -> float:
-    """Voxel IoU of a superquadric and the part ``label`` (``n_part`` voxels)."""
+    """Voxel IoU of a superquadric and the part ``label`` (``n_part`` voxels), on the grid
+    (volume off the grid does not count)."""
     both = inside = 0
     for sl, mask in each_inside([state.params()], grid):
-        both, inside = int(np.count_nonzero(mask & (labels[sl] == label))), int(np.count_nonzero(mask))
-    union = inside + n_part - both
-    return both / union if union else 0.0
+        both += int(np.count_nonzero(mask & (labels[sl] == label)))
+        inside += int(np.count_nonzero(mask))
+    return both / (inside + n_part - both)
 
 
 def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
@@ -60,8 +61,8 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     Parts are visited largest first; a part whose fit covers fewer than ``min_voxels`` of
     its voxels, or matches the part with a voxel IoU below ``min_part_iou``, gets no
     primitive ("at most K"): the fill stage takes care of it. One superquadric cannot
-    stand for a part the split left far from convex. ``settle_ties`` is
-    :func:`moment_init`'s.
+    stand for a part the split left far from convex, and its moment start, which the fit
+    only improves, is not tried instead. ``settle_ties`` is :func:`moment_init`'s.
 
     Returns
     -------

@@ -122,7 +122,9 @@ def _settle_ties(d: np.ndarray, vals: np.ndarray, vecs: np.ndarray, tol: float =
     turn freely in their plane, and a box fitted from a turned start settles as a
     diamond. Each such pair is turned to the angle, of ``steps`` in a quarter turn, whose
     bounding rectangle of the points ``d`` (relative to their mean) is smallest: the
-    sides of a square, any angle for a disc.
+    sides of a square, any angle for a disc, to within half a step (1.25 degrees). Three
+    tied moments (a cube) are settled pair by pair, which can leave the axes off the
+    edges: the plane of the first pair is itself arbitrary.
     """
     vecs = vecs.copy()
     theta = np.linspace(0.0, 0.5 * np.pi, steps, endpoint=False)

@@ -38,6 +38,7 @@ import json
 import mimetypes
 import struct
 from pathlib import Path
+from typing import NamedTuple
 from urllib.parse import unquote
 
 import numpy as np
@@ -91,9 +92,11 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
     best = np.full(len(p), np.inf)
     prims = abstraction.primitives
     if prims:
+        table = _Table(np.array([q.t for q in prims], dtype=np.float64),
+                       np.array([np.linalg.norm(q.a) for q in prims]), [q.params() for q in prims])
         for rows in range(0, len(p), _CHUNK):
             part = slice(rows, rows + _CHUNK)
-            owner[part], best[part] = _nearest(p[part], prims)
+            owner[part], best[part] = _nearest(p[part], table)
     return owner, best * float(abstraction.frame.scale)
 
 
@@ -101,26 +104,33 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
 _CHUNK = 16384
 
 
-def _nearest(p: np.ndarray, prims) -> tuple[np.ndarray, np.ndarray]:
+class _Table(NamedTuple):
+    """The primitives as :func:`_nearest` reads them."""
+
+    centres: np.ndarray  # (k, 3)
+    reach: np.ndarray    # (k,) |a|, the half-diagonal of each primitive's box
+    params: list         # (shape, scale, rotation, translation) of each
+
+
+def _nearest(p: np.ndarray, table: _Table) -> tuple[np.ndarray, np.ndarray]:
     """Index of the smallest radial SDF at each point (the first on ties), and its value.
 
     A primitive's surface lies in its box, so ``phi >= |p - t| - |a|``. Each point first
     takes the primitive with the lowest such bound, nearly always its owner; the bound
-    then rules out almost every other primitive before its SDF is evaluated.
+    then rules out almost every other primitive before its SDF is evaluated. An exact tie
+    goes to the lower index, as a scan of the primitives in order would give it.
     """
-    centres = np.array([q.t for q in prims], dtype=np.float64)
-    reach = np.array([np.linalg.norm(q.a) for q in prims])
-    bound = cdist(p, centres) - reach
+    bound = cdist(p, table.centres) - table.reach
     owner = np.argmin(bound, axis=1)
     best = np.empty(len(p))
     for k in np.unique(owner):
         mine = np.flatnonzero(owner == k)
-        best[mine] = superquadric.radial_sdf(p[mine], *prims[k].params())
+        best[mine] = superquadric.radial_sdf(p[mine], *table.params[k])
     bound[np.arange(len(p)), owner] = np.inf
     ks, faces = np.nonzero((bound <= best[:, None]).T)  # grouped by primitive, in order
-    for k, at in zip(*np.unique(ks, return_index=True), strict=True):
-        cand = faces[at:at + np.searchsorted(ks[at:], k, side="right")]
-        phi = superquadric.radial_sdf(p[cand], *prims[k].params())
+    for k, at, n in zip(*np.unique(ks, return_index=True, return_counts=True), strict=True):
+        cand = faces[at:at + n]
+        phi = superquadric.radial_sdf(p[cand], *table.params[k])
         wins = (phi < best[cand]) | ((phi == best[cand]) & (k < owner[cand]))
         owner[cand[wins]], best[cand[wins]] = k, phi[wins]
     return owner, best

@@ -120,8 +120,9 @@ def test_page_draws_every_primitive_and_a_click_selects_one(browser, serve, smal
     assert not page.errors, page.errors
 
 
-def test_a_click_picks_what_is_drawn_even_before_the_first_frame(browser, serve, small_run, artifacts):
-    """Picking must use the matrices the next frame draws with, not the ones before it."""
+def test_a_point_found_before_the_first_frame_is_hit_after_it(browser, serve, small_run, artifacts):
+    """Picking uses the matrices the next frame draws with, not the ones before it: a pick
+    point computed while no frame has been drawn still hits after the frame."""
     s = serve(small_run)
     page = Page(browser, s.url, artifacts, init_script=HOLD_FRAMES)
     prims = load_primitives(small_run / "primitives.json").primitives

@@ -44,6 +44,9 @@ function render() {
 }
 function resize() {
   const { clientWidth: w, clientHeight: h } = canvas;
+  const sized = !renderer || (canvas.width === Math.floor(w * renderer.getPixelRatio())
+    && canvas.height === Math.floor(h * renderer.getPixelRatio()));
+  if (sized && camera.aspect === w / Math.max(h, 1)) return;  // setSize would clear the canvas
   if (renderer) renderer.setSize(w, h, false);
   camera.aspect = w / Math.max(h, 1);
   camera.updateProjectionMatrix();
@@ -323,9 +326,10 @@ async function refine() {
 // ------------------------------------------------------------------ picking
 const raycaster = new THREE.Raycaster();
 
-// World matrices are otherwise brought up to date only when a frame is drawn; picking
-// before that frame would hit what the frame is about to replace.
+// The aspect and world matrices are otherwise brought up to date only when a frame is
+// drawn; picking before that frame would hit what the frame is about to replace.
 function pickAt(clientX, clientY) {
+  resize();
   scene.updateMatrixWorld();
   const rect = canvas.getBoundingClientRect();
   const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
