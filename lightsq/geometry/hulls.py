@@ -35,6 +35,20 @@ def label_by_hulls(interior: np.ndarray, grid: Grid, hulls) -> np.ndarray:
         labels.reshape(-1)[idx] = 0
         return labels
     pts = grid.centers()[idx]
-    depth = np.stack([np.max(pts @ p[:, :3].T + p[:, 3], axis=1) for p in planes], axis=1)
+    depth = np.stack([_max_plane_distance(pts, p) for p in planes], axis=1)
     labels.reshape(-1)[idx] = np.argmin(depth, axis=1).astype(np.int32)
     return labels
+
+
+#: Bound on the (points, planes) table of one block, in entries (64 MB of float64).
+_BLOCK = 1 << 23
+
+
+def _max_plane_distance(pts: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """``max_f (n_f . x + d_f)`` per point, in blocks of points: a CoACD hull can have
+    thousands of facets, and a (voxels, facets) table at once would not fit in memory."""
+    out = np.empty(len(pts))
+    step = max(1, _BLOCK // len(planes))
+    for a in range(0, len(pts), step):
+        out[a:a + step] = np.max(pts[a:a + step] @ planes[:, :3].T + planes[:, 3], axis=1)
+    return out

@@ -1,6 +1,8 @@
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from lightsq.geometry.grid import Grid
+from lightsq.geometry import hulls
 from lightsq.geometry.hulls import label_by_hulls
 
 
@@ -17,3 +19,21 @@ def test_voxels_go_to_the_hull_they_are_deepest_in():
     inside = interior.reshape(-1)
     assert np.all(flat[inside & (pts[:, 0] < -0.1)] == 0)
     assert np.all(flat[inside & (pts[:, 0] > 0.1)] == 1)
+
+
+def test_many_facet_hulls_are_labelled_in_bounded_blocks(monkeypatch):
+    # A round hull of a few thousand facets (CoACD's have up to ~10^4) against a blocked
+    # evaluation that must give the labels of the whole (voxels, facets) table at once.
+    grid = Grid(24)
+    pts = grid.centers()
+    interior = (np.linalg.norm(pts, axis=1) < 0.9).reshape(grid.shape)
+    rng = np.random.default_rng(0)
+    ball = rng.normal(size=(1500, 3))
+    ball = 0.9 * ball / np.linalg.norm(ball, axis=1, keepdims=True)
+    halves = [ball[ball[:, 0] <= 0.1], Rotation.from_euler("z", 180, degrees=True).apply(ball[ball[:, 0] <= 0.1])]
+    whole = label_by_hulls(interior, grid, halves)
+    monkeypatch.setattr(hulls, "_BLOCK", 1000)
+    assert np.array_equal(label_by_hulls(interior, grid, halves), whole)
+    inside = interior.reshape(-1)
+    flat = whole.reshape(-1)
+    assert np.all(flat[inside & (pts[:, 0] < -0.2)] == 0) and np.all(flat[inside & (pts[:, 0] > 0.2)] == 1)
