@@ -66,11 +66,6 @@ class Attempt:
     pruned: bool = False  # skipped by in-loop pruning (never fitted)
     category: str = ""  # in-loop pruning's category, when it ran
 
-    @property
-    def sphere_untouched(self) -> float:
-        """Share of the sphere's voxels no earlier primitive carved."""
-        return sphere_updates(self.sphere_groups, self.sphere_voxels)[0]
-
 
 @dataclass
 class FillResult:

@@ -260,7 +260,8 @@ def _refined(area: np.ndarray, ok: np.ndarray, i: int, window: int, rho: float =
         face = j + 1 if step > 0 else j
     jump = lambda f: abs(at(f) - at(f - 1))       # noqa: E731
     if steps and jump(face) <= rho * a[i]:
-        found = [f for f in range(i - window, i + window + 2) if 0 < f < r and ok[f] and jump(f) > rho * a[i]]
+        found = [f for f in range(max(1, i - window), min(r, i + window + 2))
+                 if ok[f] and jump(f) > rho * a[i]]
         if found:
             face = max(found, key=lambda f: (jump(f), -abs(f - i)))
     return face if 0 <= face < r and ok[face] else i

@@ -38,7 +38,6 @@ import json
 import mimetypes
 import struct
 from pathlib import Path
-from typing import NamedTuple
 from urllib.parse import unquote
 
 import numpy as np
@@ -86,17 +85,22 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
         The owner's radial SDF at the face centroid, in the input's units (negative
         inside).
     """
-    centroids, _ = _centroids_areas(vertices, faces)
+    return _owners(_centroids_areas(vertices, faces)[0], abstraction)
+
+
+def _owners(centroids: np.ndarray, abstraction: Abstraction) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`face_owners` from the face centroids (input coordinates)."""
     p = abstraction.frame.to_normalized(centroids)
     owner = np.full(len(p), -1, dtype=np.int64)
     best = np.full(len(p), np.inf)
     prims = abstraction.primitives
     if prims:
-        table = _Table(np.array([q.t for q in prims], dtype=np.float64),
-                       np.array([np.linalg.norm(q.a) for q in prims]), [q.params() for q in prims])
+        centres = np.array([q.t for q in prims], dtype=np.float64)
+        reach = np.array([np.linalg.norm(q.a) for q in prims])
+        params = [q.params() for q in prims]
         for rows in range(0, len(p), _CHUNK):
             part = slice(rows, rows + _CHUNK)
-            owner[part], best[part] = _nearest(p[part], table)
+            owner[part], best[part] = _nearest(p[part], centres, reach, params)
     return owner, best * float(abstraction.frame.scale)
 
 
@@ -104,33 +108,26 @@ def face_owners(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstractio
 _CHUNK = 16384
 
 
-class _Table(NamedTuple):
-    """The primitives as :func:`_nearest` reads them."""
-
-    centres: np.ndarray  # (k, 3)
-    reach: np.ndarray    # (k,) |a|, the half-diagonal of each primitive's box
-    params: list         # (shape, scale, rotation, translation) of each
-
-
-def _nearest(p: np.ndarray, table: _Table) -> tuple[np.ndarray, np.ndarray]:
+def _nearest(p: np.ndarray, centres: np.ndarray, reach: np.ndarray, params: list):
     """Index of the smallest radial SDF at each point (the first on ties), and its value.
 
-    A primitive's surface lies in its box, so ``phi >= |p - t| - |a|``. Each point first
-    takes the primitive with the lowest such bound, nearly always its owner; the bound
-    then rules out almost every other primitive before its SDF is evaluated. An exact tie
-    goes to the lower index, as a scan of the primitives in order would give it.
+    ``centres``, ``reach`` (``|a|``, the half-diagonal of a box) and ``params`` describe
+    the primitives. A primitive's surface lies in its box, so ``phi >= |p - t| - |a|``.
+    Each point first takes the primitive with the lowest such bound, nearly always its
+    owner; the bound then rules out almost every other primitive before its SDF is
+    evaluated. An exact tie goes to the lower index, as a scan in order would give it.
     """
-    bound = cdist(p, table.centres) - table.reach
+    bound = cdist(p, centres) - reach
     owner = np.argmin(bound, axis=1)
     best = np.empty(len(p))
     for k in np.unique(owner):
         mine = np.flatnonzero(owner == k)
-        best[mine] = superquadric.radial_sdf(p[mine], *table.params[k])
+        best[mine] = superquadric.radial_sdf(p[mine], *params[k])
     bound[np.arange(len(p)), owner] = np.inf
     ks, faces = np.nonzero((bound <= best[:, None]).T)  # grouped by primitive, in order
     for k, at, n in zip(*np.unique(ks, return_index=True, return_counts=True), strict=True):
         cand = faces[at:at + n]
-        phi = superquadric.radial_sdf(p[cand], *table.params[k])
+        phi = superquadric.radial_sdf(p[cand], *params[k])
         wins = (phi < best[cand]) | ((phi == best[cand]) & (k < owner[cand]))
         owner[cand[wins]], best[cand[wins]] = k, phi[wins]
     return owner, best
@@ -256,8 +253,8 @@ def parts_glb(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstraction,
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    owner, phi = face_owners(vertices, faces, abstraction)
-    _, area = _centroids_areas(vertices, faces)
+    centroids, area = _centroids_areas(vertices, faces)
+    owner, phi = _owners(centroids, abstraction)
     errors = fit_errors(owner, phi, area, len(abstraction.primitives))
     normals = _vertex_normals(vertices, faces).astype(np.float32)
     b, nodes, meshes, materials = _Builder(), [], [], []
@@ -403,8 +400,8 @@ def _split(doc: dict, bufs: _Buffers, path: Path, abstraction: Abstraction) -> b
     faces = (np.concatenate([t + o for (_, t, _), o in zip(pieces, offsets[:-1], strict=True)])
              if pieces else np.zeros((0, 3), dtype=np.int64))
     vertices = np.concatenate(all_v) if pieces else np.zeros((0, 3))
-    owner, phi = face_owners(vertices, faces, abstraction)
-    _, area = _centroids_areas(vertices, faces)
+    centroids, area = _centroids_areas(vertices, faces)
+    owner, phi = _owners(centroids, abstraction)
     errors = fit_errors(owner, phi, area, len(abstraction.primitives))
     face_start = np.cumsum([0] + [len(t) for _, t, _ in pieces])
 

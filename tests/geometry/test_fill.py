@@ -5,7 +5,7 @@ from lightsq.geometry import superquadric as sq
 from lightsq.geometry.carve import carve_into
 from lightsq.geometry.fill import FillConfig, UpdateLog, carving_fill
 from lightsq.geometry.grid import Grid
-from lightsq.geometry.prune import PruneConfig, prune_history
+from lightsq.geometry.prune import PruneConfig, prune_history, sphere_updates
 from lightsq.stages.history import FillHistory
 
 
@@ -51,7 +51,8 @@ def test_carving_keeps_overlap_low_and_records_history():
     interior = sdf.ravel() < 0
     assert np.count_nonzero((counts > 0) & interior) / np.count_nonzero(interior) > 0.85
     # The history: first attempt untouched, every accepted primitive owns voxels.
-    assert res.attempts[0].sphere_untouched == 1.0
+    first = res.attempts[0]
+    assert sphere_updates(first.sphere_groups, first.sphere_voxels)[0] == 1.0
     owned = set(np.unique(res.owner[res.owner >= 0]).tolist())
     assert owned == set(range(len(res.primitives)))
     assert np.array_equal(sdf, _field(grid, parts))  # the input is not modified

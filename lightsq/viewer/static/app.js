@@ -328,9 +328,13 @@ const raycaster = new THREE.Raycaster();
 
 // The aspect and world matrices are otherwise brought up to date only when a frame is
 // drawn; picking before that frame would hit what the frame is about to replace.
-function pickAt(clientX, clientY) {
+function syncView() {
   resize();
   scene.updateMatrixWorld();
+}
+
+// The primitive a click at this pixel hits (call syncView first).
+function pickAt(clientX, clientY) {
   const rect = canvas.getBoundingClientRect();
   const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
   raycaster.setFromCamera(ndc, camera);
@@ -346,6 +350,7 @@ let down = null;
 canvas.addEventListener('pointerdown', (e) => { down = { x: e.clientX, y: e.clientY }; });
 canvas.addEventListener('pointerup', (e) => {
   if (down && Math.hypot(e.clientX - down.x, e.clientY - down.y) < 5) {
+    syncView();
     const id = pickAt(e.clientX, e.clientY);
     if (id !== null) select(id);
   }
@@ -356,7 +361,7 @@ canvas.addEventListener('pointerup', (e) => {
 function screenPoint(id) {
   const p = state.prims.get(id);
   if (!p || !p.object.visible) return null;
-  scene.updateMatrixWorld();
+  syncView();
   const rect = canvas.getBoundingClientRect();
   const centre = new THREE.Box3().setFromObject(p.object).getCenter(new THREE.Vector3());
   const candidates = [centre];
