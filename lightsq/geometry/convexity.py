@@ -18,6 +18,17 @@ lengths in the frame where the shape fills ``[-1, 1]^3`` (CoACD's default thresh
 * **Hausdorff term** ``h``: the largest distance from a hull lattice point that is not a
   part voxel to the nearest part voxel, times ``V`` (CoACD's interior Hausdorff ``h_i``;
   it also sees a cavity that a hull-surface sample would miss).
+* **Surface term** ``h_s`` (optional, needs the shape's SDF): CoACD's Hausdorff distance is
+  two-sided, and its other side, from the part's surface to the hull's, is the one that
+  sees a sharp concave crease (a hat's brim on a head). Lattice points cannot: voxel
+  centres sit up to a voxel inside the surface and the hull of centres inside the true
+  hull, so a crease loses about two voxels of depth (a snowman's hat-on-head crease,
+  0.08 deep, measures 0.035 digitally and passes CoACD's 0.05). ``h_s`` takes the part's
+  voxels on the shape's surface, moves each onto the zero level set along the SDF's
+  gradient (:func:`surface_offsets`), and measures the largest depth of those points
+  inside the convex hull of the points and the part's lattice. Points on a convex surface
+  are on that hull, so convex parts still score (nearly) 0; cut faces are planes of the
+  hull and add nothing.
 
 Both terms are lengths in normalized units, so small parts have small concavity: a
 sliver never looks concave enough to be cut again, unlike with a relative ratio.
@@ -44,6 +55,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 _K_RV = 0.3           # CoACD's weight of the volume term
+_CUT_BAND = 2         # voxels next to a cut face that the surface term does not measure
 _EPS = 1e-9
 
 
@@ -63,6 +75,9 @@ class ConcavityTerms:
         ``R_v = cbrt(3 (hull_voxels - n) V^3 / (4 pi))``.
     ratio : float
         ``1 - n / hull_voxels`` (dimensionless, for reporting).
+    surface : float
+        ``h_s``: largest depth of the part's surface points inside their hull (0 when no
+        surface points were given).
     """
 
     n_voxels: int
@@ -70,10 +85,11 @@ class ConcavityTerms:
     hausdorff: float
     rv: float
     ratio: float
+    surface: float = 0.0
 
     def value(self, k: float = _K_RV) -> float:
-        """Concavity ``max(h, k R_v)``."""
-        return float(max(self.hausdorff, k * self.rv))
+        """Concavity ``max(h, h_s, k R_v)``."""
+        return float(max(self.hausdorff, self.surface, k * self.rv))
 
 
 def crop(part) -> tuple[np.ndarray, np.ndarray]:
@@ -197,7 +213,103 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
     return (zz >= lo[..., None]) & (zz <= hi[..., None])
 
 
-def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048) -> ConcavityTerms:
+def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np.ndarray:
+    """Where the surface is, seen from each interior voxel on it (input of ``h_s``).
+
+    A voxel is on the surface if it is interior (``sdf < 0``) and a 6-neighbour is not
+    (or lies beyond the grid). Its surface point is its centre moved to the zero level
+    set along the SDF's gradient, ``-sdf / V * grad / |grad|`` in voxel units (central
+    differences; the shift is capped at ``max_shift`` voxels, which a surface voxel of an
+    exact SDF never exceeds by much, so a noisy gradient cannot throw a point away).
+
+    Parameters
+    ----------
+    sdf : (X, Y, Z) float
+        Signed distance on the grid, normalized units.
+    voxel : float
+        Voxel edge ``V``.
+    max_shift : float
+
+    Returns
+    -------
+    (X, Y, Z, 3) float32
+        The shift of each surface voxel's centre in voxel units; NaN off the surface.
+    """
+    sdf = np.asarray(sdf, dtype=np.float64)
+    inside = sdf < 0
+    padded = np.pad(inside, 1)
+    core = padded[1:-1, 1:-1, 1:-1]
+    on = np.zeros_like(inside)
+    for ax in range(3):
+        for step in (-1, 1):
+            on |= ~np.roll(padded, step, axis=ax)[1:-1, 1:-1, 1:-1]
+    idx = np.argwhere(on & core)
+    out = np.full(sdf.shape + (3,), np.nan, np.float32)
+    if len(idx) == 0:
+        return out
+    grad = np.empty((len(idx), 3))
+    for ax in range(3):
+        up, dn = idx.copy(), idx.copy()
+        up[:, ax] = np.minimum(idx[:, ax] + 1, sdf.shape[ax] - 1)
+        dn[:, ax] = np.maximum(idx[:, ax] - 1, 0)
+        grad[:, ax] = (sdf[tuple(up.T)] - sdf[tuple(dn.T)]) / np.maximum(up[:, ax] - dn[:, ax], 1)
+    norm = np.linalg.norm(grad, axis=1)
+    unit = grad / np.where(norm > _EPS, norm, 1.0)[:, None]
+    shift = -(sdf[tuple(idx.T)] / voxel)[:, None] * unit
+    length = np.linalg.norm(shift, axis=1)
+    shift *= (np.minimum(length, max_shift) / np.where(length > _EPS, length, 1.0))[:, None]
+    out[tuple(idx.T)] = shift
+    return out
+
+
+def _surface_depth(mask: np.ndarray, offsets: np.ndarray, band: int = _CUT_BAND,
+                   chunk: int = 256) -> float:
+    """Largest depth (voxels) of the part's surface points inside their convex hull.
+
+    The hull is that of the points and the part's lattice hull candidates. Points within
+    ``band`` voxels of a cut face (part voxels whose missing neighbour is another part,
+    not the outside) shape the hull but are not measured: a cut a voxel off a junction
+    leaves a rim of the neighbouring piece, whose crease against the part is as deep as
+    the cut is misplaced, and candidate planes are placed to a voxel at best.
+
+    The depth of a point inside a convex polytope is its smallest distance to a facet
+    plane; each point first gets an upper bound from the 8 facets with the nearest
+    centroids, and exact depths are computed in bound order until no remaining bound can
+    beat the best.
+    """
+    surf = np.isfinite(offsets[..., 0])
+    on = mask & surf
+    if not on.any():
+        return 0.0
+    q = np.argwhere(on) + offsets[on].astype(np.float64)
+    pts = np.vstack([_hull_candidates(mask).astype(np.float64), q])
+    cut = boundary(mask) & ~surf
+    if band > 0 and cut.any():
+        near = ndimage.binary_dilation(cut, iterations=band)
+        q = q[~near[on]]
+        if len(q) == 0:
+            return 0.0
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return 0.0
+    normal, offset = hull.equations[:, :3], hull.equations[:, 3]
+    k = min(8, len(normal))
+    _, near = cKDTree(pts[hull.simplices].mean(axis=1)).query(q, k=k)
+    near = near.reshape(len(q), k)
+    bound = (-np.einsum("nkj,nj->nk", normal[near], q) - offset[near]).min(axis=1)
+    order = np.argsort(-bound, kind="stable")
+    best = 0.0
+    for start in range(0, len(q), chunk):
+        pick = order[start:start + chunk]
+        if bound[pick[0]] <= best:
+            break
+        best = max(best, float((-(q[pick] @ normal.T) - offset).min(axis=1).max()))
+    return best
+
+
+def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
+                    surface: np.ndarray | None = None) -> ConcavityTerms:
     """The volume and Hausdorff terms of a part's concavity.
 
     Parameters
@@ -207,17 +319,23 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048) -> Co
         Voxel edge ``V`` in normalized units (``Grid.voxel``; 0.02 on the paper's 100^3 grid).
     max_queries : int
         At most this many deficit lattice points are queried for ``h``.
+    surface : (X, Y, Z, 3) float, optional
+        :func:`surface_offsets` of the shape on the part's grid; gives the surface term
+        ``h_s`` (0 without it).
 
     Returns
     -------
     ConcavityTerms
     """
-    _, mask = crop(part)
-    return _terms(mask, voxel, max_queries)
+    lo, mask = crop(part)
+    if surface is not None:
+        surface = surface[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
+    return PartHull(mask, voxel, surface).terms(max_queries)
 
 
-def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048) -> float:
-    """Concavity ``max(h, k R_v)`` of a voxel part (CoACD's Eq. 4, computed digitally).
+def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048,
+              surface: np.ndarray | None = None) -> float:
+    """Concavity ``max(h, h_s, k R_v)`` of a voxel part (CoACD's Eq. 4, computed digitally).
 
     Parameters
     ----------
@@ -228,6 +346,8 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         Weight of the volume term (CoACD: 0.3).
     max_queries : int
         Budget of deficit points queried for the Hausdorff term.
+    surface : (X, Y, Z, 3) float, optional
+        :func:`surface_offsets` of the shape; without it ``h_s`` is 0.
 
     Returns
     -------
@@ -235,14 +355,15 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         A length in normalized units; 0 for a digitised convex body and for degenerate
         (tiny, linear, non-axis-coplanar) parts.
     """
-    return concavity_terms(part, voxel=voxel, max_queries=max_queries).value(k)
+    return concavity_terms(part, voxel=voxel, max_queries=max_queries,
+                           surface=surface).value(k)
 
 
 class PartHull:
     """Two-phase concavity of one cropped part: the hull count now, ``h`` on demand.
 
-    The volume term needs only the hull; the Hausdorff term (the costly distance query) is
-    computed by :meth:`terms` when first asked, so a search can rank cuts by the lower
+    The volume term needs only the hull; the Hausdorff terms (the costly distance queries)
+    are computed by :meth:`terms` when first asked, so a search can rank cuts by the lower
     bound ``k R_v`` and compute ``h`` only for the cuts it keeps.
 
     Parameters
@@ -251,13 +372,18 @@ class PartHull:
         The part, cropped to its bounding box.
     voxel : float
         Voxel edge in normalized units.
+    surface : (x, y, z, 3) float, optional
+        :func:`surface_offsets` cropped like ``mask``; enables the surface term ``h_s``.
     """
 
-    def __init__(self, mask: np.ndarray, voxel: float):
+    def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None):
         self.voxel = voxel
         self.n = n = int(mask.sum())
         self.n_hull, self._mask, self._deficit, self._nd_raw = n, None, None, 0
         self._terms: ConcavityTerms | None = None
+        self._surface = None
+        if surface is not None and n >= 4:
+            self._surface = (mask, surface)
         flat = [ax for ax in range(3) if mask.shape[ax] == 1]
         if n < 4 or len(flat) >= 2:      # tiny, or a straight line of voxels: convex
             return
@@ -292,17 +418,15 @@ class PartHull:
     def terms(self, max_queries: int = 2048) -> ConcavityTerms:
         """All terms, computing ``h`` on first call."""
         if self._terms is None:
-            h = 0.0
+            h = hs = 0.0
             if self._deficit is not None:
                 h = _max_distance(self._mask, self._deficit, self._nd_raw, max_queries) * self.voxel
+            if self._surface is not None:
+                hs = _surface_depth(*self._surface) * self.voxel
             ratio = self.n_deficit / self.n_hull if self.n_hull else 0.0
-            self._terms = ConcavityTerms(self.n, self.n_hull, h, self.rv, ratio)
-            self._mask = self._deficit = None
+            self._terms = ConcavityTerms(self.n, self.n_hull, h, self.rv, ratio, hs)
+            self._mask = self._deficit = self._surface = None
         return self._terms
-
-
-def _terms(mask: np.ndarray, voxel: float, max_queries: int) -> ConcavityTerms:
-    return PartHull(mask, voxel).terms(max_queries)
 
 
 def _max_distance(mask: np.ndarray, deficit: np.ndarray, nd: int, max_queries: int,

@@ -87,9 +87,9 @@ def _write(parts, shape) -> np.ndarray:
 class _Parts:
     """Registry of parts (cropped masks), their concavities, splits and ranked cuts."""
 
-    def __init__(self, planes, voxel, min_voxels, k_rv, threshold, eta):
+    def __init__(self, planes, voxel, min_voxels, k_rv, threshold, eta, surface=None):
         self.planes, self.voxel, self.min_voxels, self.k_rv = planes, voxel, min_voxels, k_rv
-        self.thr, self.eta = threshold, eta
+        self.thr, self.eta, self.surface = threshold, eta, surface
         self.lo, self.mask, self.hull = {}, {}, {}
         self._split, self._ranked = {}, {}
 
@@ -101,14 +101,16 @@ class _Parts:
         key = h.digest()
         if key not in self.hull:
             self.lo[key], self.mask[key] = lo, mask
-            self.hull[key] = PartHull(mask, self.voxel)
+            surface = None if self.surface is None else \
+                self.surface[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
+            self.hull[key] = PartHull(mask, self.voxel, surface)
         return key
 
     def size(self, key) -> int:
         return self.hull[key].n
 
     def conc(self, key) -> float:
-        """Exact concavity ``max(h, k R_v)`` (``h`` computed on first use)."""
+        """Exact concavity ``max(h, h_s, k R_v)`` (``h``, ``h_s`` computed on first use)."""
         return self.hull[key].terms().value(self.k_rv)
 
     def split(self, key, j):
@@ -328,7 +330,8 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
                  threshold: float = 0.05, max_depth: int = 3, iterations: int = 60,
                  min_part_voxels: int = 125, max_parts: int = 32, eta: float = 0.1,
                  part_penalty: float = 0.03, c_ucb: float = 0.7, k_rv: float = 0.3,
-                 branching: int = 4, seed: int = 0) -> np.ndarray:
+                 branching: int = 4, seed: int = 0,
+                 surface: np.ndarray | None = None) -> np.ndarray:
     """Split the interior into near-convex parts by cuts along candidate planes.
 
     Parameters
@@ -340,7 +343,8 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
     planes : list of Plane
         Candidate cutting planes (e.g. :func:`~lightsq.geometry.slices.saliency_planes`).
     threshold : float
-        Parts whose concavity (``max(h, k R_v)``, normalized units) is at most this are done.
+        Parts whose concavity (``max(h, h_s, k R_v)``, normalized units) is at most this
+        are done.
     max_depth : int
         Planning horizon in cuts; 1 is greedy one-step cutting.
     iterations : int
@@ -357,6 +361,16 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
         cost of their pieces (progressive pruning; the rollout takes the best one).
     seed : int
         Seed of the Generator that orders expansions; equal seeds give equal labels.
+    surface : (r, r, r, 3) float, optional
+        :func:`~lightsq.geometry.convexity.surface_offsets` of the shape. With it a second
+        pass reopens the parts the first (lattice-only) pass left, now with the surface
+        term ``h_s`` in every concavity; parts the first pass could not improve stay as
+        they are. Why two passes: during the search most parts are tentative pieces
+        whose cuts sit a voxel or more off a junction, and ``h_s`` charges the rim such a
+        cut leaves (twice the misplacement on a steep junction), so with ``h_s`` from the
+        start the search cuts far more and abstracts real meshes worse (measured: mean N
+        +12 %, IoU -0.005 on the development set); the finished parts are where a crease
+        the lattice missed (a hat's brim on a head) is real.
 
     Returns
     -------
@@ -364,28 +378,40 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
         -1 outside, parts 0..P-1 ordered by decreasing size.
     """
     interior = np.asarray(interior, bool)
-    reg = _Parts(list(planes), grid.voxel, int(min_part_voxels), k_rv, float(threshold), eta)
-    search = _Search(reg, part_penalty, int(max_parts), int(branching))
     rng = np.random.Generator(np.random.PCG64(seed))
+    passes = [None] if surface is None else [None, surface]
     labels, _ = components(interior)
-    state = tuple(sorted(reg.add([b.start for b in box], labels[box] == i)
-                         for i, box in enumerate(ndimage.find_objects(labels), start=1)))
+    pieces = [([b.start for b in box], labels[box] == i)
+              for i, box in enumerate(ndimage.find_objects(labels), start=1)]
+    frozen: set[bytes] = set()
+    for field in passes:
+        reg = _Parts(list(planes), grid.voxel, int(min_part_voxels), k_rv, float(threshold),
+                     eta, field)
+        search = _Search(reg, part_penalty, int(max_parts), int(branching))
+        search.frozen = frozen
+        state = tuple(sorted(reg.add(lo, m) for lo, m in pieces))
+        state = _decompose(search, state, max_depth, iterations, rng, c_ucb)
+        pieces = [(reg.lo[k], reg.mask[k]) for k in state]
+    return _write(pieces, interior.shape)
+
+
+def _decompose(search: _Search, state, max_depth, iterations, rng, c_ucb):
+    """Cut the state's most concave part until every part is done; the final state."""
     while True:
         key = search.target(state)
         if key is None:
-            break
+            return state
         if max_depth <= 1:
-            nxt = search.apply(state, key, reg.ranked(key, 1)[0][-1])
+            nxt = search.apply(state, key, search.P.ranked(key, 1)[0][-1])
             ok = search.reward(state, search.cost(state), nxt) > 0.0
         else:
             j, r = search.mcts_action(state, key, max_depth, iterations, rng, c_ucb)
             ok = j is not None and r > 0.0
             nxt = search.apply(state, key, j) if ok else state
         if not ok:
-            search.frozen.add(key)
+            search.frozen.add(key)       # no cut helps: the part stays as it is
             continue
         state = nxt
-    return _labels(reg, state, interior.shape)
 
 
 def greedy_split(interior: np.ndarray, grid: Grid, planes: list[Plane], **kw) -> np.ndarray:
@@ -394,5 +420,3 @@ def greedy_split(interior: np.ndarray, grid: Grid, planes: list[Plane], **kw) ->
     return convex_split(interior, grid, planes, **kw)
 
 
-def _labels(reg: _Parts, state, shape) -> np.ndarray:
-    return _write([(reg.lo[k], reg.mask[k]) for k in state], shape)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.convexity import surface_offsets
 from ..geometry.hulls import label_by_hulls
 from ..geometry.mcts import convex_split, single_part
 from ..geometry.merge import adaptive_merge, no_merge
@@ -63,7 +64,8 @@ class MCTSSplit(Stage):
 
     inputs = (keys.SDF, keys.GRID, keys.PLANES)
     outputs = (keys.PARTS,)
-    version = 3  # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top one
+    version = 4  # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top
+    # one; 4: the surface term (a second pass)
 
     threshold: float = 0.05
     max_depth: int = 3
@@ -71,12 +73,15 @@ class MCTSSplit(Stage):
     min_part_voxels: int = 125
     max_parts: int = 32
     seed: int = 0
+    surface_term: bool = True
 
     def __call__(self, sdf, grid, planes):
-        labels = convex_split(np.asarray(sdf) < 0, grid, list(planes), threshold=self.threshold,
+        sdf = np.asarray(sdf)
+        surface = surface_offsets(sdf, grid.voxel) if self.surface_term else None
+        labels = convex_split(sdf < 0, grid, list(planes), threshold=self.threshold,
                               max_depth=self.max_depth, iterations=self.iterations,
                               min_part_voxels=self.min_part_voxels, max_parts=self.max_parts,
-                              seed=self.seed)
+                              seed=self.seed, surface=surface)
         return {"parts": labels}
 
 

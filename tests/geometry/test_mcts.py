@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from lightsq.geometry.convexity import concavity, concavity_terms
+from lightsq import shapes
+from lightsq.geometry.convexity import concavity, concavity_terms, surface_offsets
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.mcts import convex_split, greedy_split, single_part
 from lightsq.geometry.slices import Plane, saliency_planes
@@ -109,6 +110,81 @@ def test_concavity_scales_with_the_voxel():
     g = Grid(48)
     L = _l_shape(g)
     assert concavity(L, voxel=0.04) == pytest.approx(2 * concavity(L, voxel=0.02))
+
+
+# --- surface term ------------------------------------------------------------------------
+
+def _box_sdf(X, half):
+    q = np.abs(X) - half
+    return np.linalg.norm(np.maximum(q, 0), axis=-1) + np.minimum(q.max(axis=-1), 0)
+
+
+def _snowman_sdf(g):
+    """The snowman's SDF in its normalized frame and, per voxel, the part it belongs to."""
+    P = g.centers().reshape(-1, 3)
+    centre, half = np.array([0.0, 0.0, 0.1]), 1.08
+    sdf, per = shapes.union_sdf(centre + half * P, shapes.snowman())
+    return (sdf / half).reshape(g.shape), per.argmin(axis=1).reshape(g.shape)
+
+
+def test_surface_points_lie_on_the_zero_level_set():
+    g = Grid(48)
+    c = np.array([0.03, -0.05, 0.02])
+    sdf = np.linalg.norm(g.centers().reshape(*g.shape, 3) - c, axis=-1) - 0.61
+    S = surface_offsets(sdf, g.voxel)
+    on = np.isfinite(S[..., 0])
+    inside = sdf < 0
+    assert np.array_equal(on, inside & ~ndimage.binary_erosion(inside))   # 6-neighbours
+    q = g.point_of(np.argwhere(on)) + g.voxel * S[on]
+    assert np.abs(np.linalg.norm(q - c, axis=1) - 0.61).max() < 1e-3 * g.voxel
+
+
+def test_surface_term_leaves_convex_bodies_near_zero():
+    g = Grid(48)
+    P = g.centers().reshape(*g.shape, 3) - [0.03, -0.05, 0.02]
+    t = 0.5
+    R = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+    for sdf in (np.linalg.norm(P, axis=-1) - 0.61, _box_sdf(P, [0.5, 0.3, 0.7]),
+                _box_sdf(P @ R, [0.55, 0.2, 0.6])):
+        terms = concavity_terms(sdf < 0, voxel=g.voxel, surface=surface_offsets(sdf, g.voxel))
+        assert terms.surface < 0.1 * g.voxel and terms.value() < 0.1 * g.voxel
+
+
+def test_surface_term_sees_the_crease_under_a_hat():
+    # lattice points miss ~2 voxels of a sharp crease: head + hat passes the digital test
+    g = Grid(64)
+    sdf, own = _snowman_sdf(g)
+    top = (sdf < 0) & (own >= 2)
+    assert concavity(top, voxel=g.voxel) < THR
+    assert concavity(top, voxel=g.voxel, surface=surface_offsets(sdf, g.voxel)) > THR
+
+
+def test_rim_left_by_a_cut_a_voxel_off_a_junction_is_not_charged():
+    from lightsq.geometry.convexity import _surface_depth, crop
+    g = Grid(64)
+    sdf, own = _snowman_sdf(g)
+    S = surface_offsets(sdf, g.voxel)
+    head = (sdf < 0) & (own == 2)
+    first = np.argwhere(head)[:, 2].min()          # first - 1 is the junction's layer
+    part = (sdf < 0) & ((own == 2) | (own == 1)) & (np.arange(64) >= first - 2)
+    lo, mask = crop(part)
+    box = S[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
+    assert _surface_depth(mask, box, band=0) * g.voxel > THR          # the rim's crease
+    assert concavity(part, voxel=g.voxel, surface=S) < THR
+
+
+def test_split_with_the_surface_term_takes_the_hat_off_the_head():
+    g = Grid(64)
+    sdf, own = _snowman_sdf(g)
+    top = (sdf < 0) & (own >= 2)
+    zs = np.argwhere(top)[:, 2]
+    planes = [_plane(g, 2, i) for i in range(zs.min() + 4, zs.max() - 3)]
+    assert convex_split(top, g, planes, threshold=THR).max() + 1 == 1
+    lab = convex_split(top, g, planes, threshold=THR, surface=surface_offsets(sdf, g.voxel))
+    _check_partition(lab, top)
+    assert lab.max() + 1 == 2
+    for p in _parts(lab):
+        assert np.bincount(own[p]).max() >= 0.9 * p.sum()       # each part is head or hat
 
 
 # --- convex split ------------------------------------------------------------------------

@@ -5,4 +5,5 @@ max_depth: 3          # cuts planned ahead
 iterations: 60        # search iterations per committed cut
 min_part_voxels: 125  # parts smaller than this are not cut
 max_parts: 32
+surface_term: true  # add CoACD's part-surface-to-hull distance, from sub-voxel surface points
 seed: ${seed}
