@@ -24,7 +24,7 @@ class Block(FitParams, Stage):
 
     min_voxels: int = 20
     min_part_iou: float = 0.0
-    settle_ties: bool = False
+    settle_ties: bool = True
 
     def __call__(self, merged_parts, sdf, grid):
         with threadpool_limits(1):

@@ -16,14 +16,18 @@ def _job(path, pipeline, cache, *extra):
     return run_job(cfg, None)
 
 
-@pytest.mark.parametrize("name", ["table", "mug"])
-def test_lightsq_primitives_align_with_known_parts(name, shape_file, tmp_path):
-    path = shape_file(name)
+# The snowman at the benchmark's (and the paper's) 100^3; at 64^3 the adaptive merge joins
+# its middle, head and hat into one part again (S > tau_m there; 0.56-0.69 at 100^3).
+@pytest.mark.parametrize("name, resolution", [("table", 64), ("mug", 64), ("snowman", 100)])
+def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file, tmp_path):
+    path = shape_file(name, resolution=96 if resolution == 100 else 64)
     results = {}
     for pipeline in ("lightsq", "carve"):
-        job = _job(path, pipeline, tmp_path / "cache")
+        cfg = load_config(pipeline, [f"input={path}", f"cache.dir={tmp_path / 'cache'}",
+                                     f"stage.voxelize.resolution={resolution}"])
+        job = run_job(cfg, None)
         results[pipeline] = structure_scores(job.abstraction.primitives, shapes.SHAPES[name](),
-                                             job.abstraction.frame, Grid(64))
+                                             job.abstraction.frame, Grid(resolution))
         assert job.metrics["iou"] > 0.85
     mine = results["lightsq"]
     assert mine["pure_share"] >= 0.9

@@ -2,7 +2,7 @@
 _target_: lightsq.stages.blocks.Block
 min_voxels: 20  # a part whose fit covers fewer interior voxels gets no primitive
 min_part_iou: 0.0  # nor does a part its fit matches worse than this (voxel IoU; 0: off)
-settle_ties: false  # turn axes with tied moments (a square section) to the part's sides
+settle_ties: true  # turn axes with tied moments (a square section) to the part's sides
 # Fit settings: the shared `fit` block of config.yaml.
 w: ${fit.w}
 C: ${fit.C}
