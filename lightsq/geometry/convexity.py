@@ -4,7 +4,8 @@ Light-SQ builds on CoACD, whose concavity of a part ``S`` is
 ``max(h(S), k R_v(S))``: a Hausdorff distance between ``S`` and its convex hull and a
 volume surrogate ``R_v = cbrt(3 |Vol(CH(S)) - Vol(S)| / (4 pi))`` with ``k = 0.3``, both
 lengths in the frame where the shape fills ``[-1, 1]^3`` (CoACD's default threshold is
-0.05 in that frame). This module computes the same two terms *digitally*, on voxel parts:
+0.05 in that frame). This module computes those two terms *digitally*, on voxel parts, and
+optionally a third one from the shape's SDF:
 
 * **Hull.** ``CH`` is the convex hull of the part's voxel *centres* (lattice points), and
   volumes are counted in lattice points: ``Vol(CH) = #(CH ∩ Z^3) V^3`` and
@@ -28,22 +29,24 @@ lengths in the frame where the shape fills ``[-1, 1]^3`` (CoACD's default thresh
   gradient (:func:`surface_offsets`), and measures the largest depth of those points
   inside the convex hull of the points and the part's lattice. Points on a convex surface
   are on that hull, so convex parts still score (nearly) 0; cut faces are planes of the
-  hull and add nothing.
+  hull, and points near them are not measured (:func:`_surface_depth`).
 
-Both terms are lengths in normalized units, so small parts have small concavity: a
+All terms are lengths in normalized units, so small parts have small concavity: a
 sliver never looks concave enough to be cut again, unlike with a relative ratio.
 
-Speed: Qhull gets only the voxels that are extreme on their x-, y- and z-lines (every
-hull vertex is one; typically tens of points); the lattice points inside the hull are
-counted column by column from the facet planes; ``h`` is an exact distance transform of
-the part's box for small boxes, and otherwise a k-d tree query of a deficit sub-lattice
-refined at full resolution around its farthest points (:func:`_max_distance`).
-:class:`PartHull` splits the work so that a search can rank cuts by the cheap ``k R_v``
-before paying for ``h``.
+Speed: for the lattice hull Qhull gets only the voxels that are extreme on their x-, y-
+and z-lines (every hull vertex is one; typically tens of points); the lattice points
+inside the hull are counted column by column from the facet planes; ``h`` is an exact
+distance transform of the part's box for small boxes, and otherwise a k-d tree query of a
+deficit sub-lattice refined at full resolution around its farthest points
+(:func:`_max_distance`). ``h_s`` wraps all the part's surface points (thousands) and finds
+the deepest by bounds (:func:`_surface_depth`). :class:`PartHull` splits the work so that
+a search can rank cuts by the cheap ``k R_v`` before paying for ``h`` and ``h_s``.
 
 Degenerate parts never raise: fewer than 4 voxels, a line, or a set Qhull cannot wrap
-(coplanar lattice points off the axes) have concavity 0; a part one voxel thick along an
-axis is extruded to two layers, so a flat L-shaped plate is still seen as concave.
+(coplanar lattice points off the axes) have concavity 0, surface term included; a part
+one voxel thick along an axis is extruded to two layers, so a flat L-shaped plate is
+still seen as concave.
 """
 
 from __future__ import annotations
@@ -213,14 +216,20 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
     return (zz >= lo[..., None]) & (zz <= hi[..., None])
 
 
+def box_slices(lo, shape) -> tuple[slice, ...]:
+    """Index of the box of ``shape`` voxels starting at voxel ``lo``."""
+    return tuple(slice(int(o), int(o) + int(n)) for o, n in zip(lo, shape))
+
+
 def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np.ndarray:
     """Where the surface is, seen from each interior voxel on it (input of ``h_s``).
 
     A voxel is on the surface if it is interior (``sdf < 0``) and a 6-neighbour is not
     (or lies beyond the grid). Its surface point is its centre moved to the zero level
     set along the SDF's gradient, ``-sdf / V * grad / |grad|`` in voxel units (central
-    differences; the shift is capped at ``max_shift`` voxels, which a surface voxel of an
-    exact SDF never exceeds by much, so a noisy gradient cannot throw a point away).
+    differences). A surface voxel of an exact SDF is at most a voxel from the surface, so
+    the shift is capped at ``max_shift`` voxels: an inexact SDF (a clamped or smoothed
+    one) cannot throw a point further.
 
     Parameters
     ----------
@@ -229,6 +238,7 @@ def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np
     voxel : float
         Voxel edge ``V``.
     max_shift : float
+        Longest shift, in voxels.
 
     Returns
     -------
@@ -262,31 +272,54 @@ def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np
     return out
 
 
-def _surface_depth(mask: np.ndarray, offsets: np.ndarray, band: int = _CUT_BAND,
-                   chunk: int = 256) -> float:
+def cut_faces(lo, mask: np.ndarray, interior: np.ndarray) -> np.ndarray:
+    """Part voxels with a 6-neighbour inside the shape but not in the part.
+
+    Parameters
+    ----------
+    lo : (3,) int
+        First voxel of the part's box in ``interior``.
+    mask : (x, y, z) bool
+        The part, cropped to that box.
+    interior : (X, Y, Z) bool
+        The whole shape's interior.
+
+    Returns
+    -------
+    (x, y, z) bool, cropped like ``mask``.
+    """
+    lo = np.asarray(lo, np.int64)
+    plo = np.maximum(lo - 1, 0)
+    phi = np.minimum(lo + mask.shape + 1, interior.shape)
+    other = interior[box_slices(plo, phi - plo)].copy()
+    inner = box_slices(lo - plo, mask.shape)
+    other[inner] &= ~mask
+    return ndimage.binary_dilation(other)[inner] & mask
+
+
+def _surface_depth(mask: np.ndarray, offsets: np.ndarray, cut: np.ndarray | None,
+                   band: int = _CUT_BAND, chunk: int = 256) -> float:
     """Largest depth (voxels) of the part's surface points inside their convex hull.
 
     The hull is that of the points and the part's lattice hull candidates. Points within
-    ``band`` voxels of a cut face (part voxels whose missing neighbour is another part,
-    not the outside) shape the hull but are not measured: a cut a voxel off a junction
-    leaves a rim of the neighbouring piece, whose crease against the part is as deep as
-    the cut is misplaced, and candidate planes are placed to a voxel at best.
+    ``band`` voxels (inside the part) of a cut face, ``cut`` (:func:`cut_faces`), shape the
+    hull but are not measured: a cut a voxel off a junction leaves a rim of the
+    neighbouring piece, whose crease against the part is as deep as the cut is misplaced
+    (twice as deep on a steep junction), and candidate planes are placed to a voxel at
+    best.
 
     The depth of a point inside a convex polytope is its smallest distance to a facet
     plane; each point first gets an upper bound from the 8 facets with the nearest
     centroids, and exact depths are computed in bound order until no remaining bound can
     beat the best.
     """
-    surf = np.isfinite(offsets[..., 0])
-    on = mask & surf
+    on = mask & np.isfinite(offsets[..., 0])
     if not on.any():
         return 0.0
     q = np.argwhere(on) + offsets[on].astype(np.float64)
     pts = np.vstack([_hull_candidates(mask).astype(np.float64), q])
-    cut = boundary(mask) & ~surf
-    if band > 0 and cut.any():
-        near = ndimage.binary_dilation(cut, iterations=band)
-        q = q[~near[on]]
+    if cut is not None and band > 0 and cut.any():
+        q = q[~ndimage.binary_dilation(cut, iterations=band, mask=mask)[on]]
         if len(q) == 0:
             return 0.0
     try:
@@ -295,9 +328,9 @@ def _surface_depth(mask: np.ndarray, offsets: np.ndarray, band: int = _CUT_BAND,
         return 0.0
     normal, offset = hull.equations[:, :3], hull.equations[:, 3]
     k = min(8, len(normal))
-    _, near = cKDTree(pts[hull.simplices].mean(axis=1)).query(q, k=k)
-    near = near.reshape(len(q), k)
-    bound = (-np.einsum("nkj,nj->nk", normal[near], q) - offset[near]).min(axis=1)
+    _, facets = cKDTree(pts[hull.simplices].mean(axis=1)).query(q, k=k)
+    facets = facets.reshape(len(q), k)
+    bound = (-np.einsum("nkj,nj->nk", normal[facets], q) - offset[facets]).min(axis=1)
     order = np.argsort(-bound, kind="stable")
     best = 0.0
     for start in range(0, len(q), chunk):
@@ -309,8 +342,9 @@ def _surface_depth(mask: np.ndarray, offsets: np.ndarray, band: int = _CUT_BAND,
 
 
 def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
-                    surface: np.ndarray | None = None) -> ConcavityTerms:
-    """The volume and Hausdorff terms of a part's concavity.
+                    surface: np.ndarray | None = None,
+                    interior: np.ndarray | None = None) -> ConcavityTerms:
+    """The volume, Hausdorff and surface terms of a part's concavity.
 
     Parameters
     ----------
@@ -322,19 +356,25 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
     surface : (X, Y, Z, 3) float, optional
         :func:`surface_offsets` of the shape on the part's grid; gives the surface term
         ``h_s`` (0 without it).
+    interior : (X, Y, Z) bool, optional
+        The whole shape, when the part is a piece of it: ``h_s`` does not measure near
+        the faces it was cut along. Without it the part is the whole shape.
 
     Returns
     -------
     ConcavityTerms
     """
     lo, mask = crop(part)
+    cut = None
     if surface is not None:
-        surface = surface[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
-    return PartHull(mask, voxel, surface).terms(max_queries)
+        surface = surface[box_slices(lo, mask.shape)]
+        if interior is not None:
+            cut = cut_faces(lo, mask, np.asarray(interior, bool))
+    return PartHull(mask, voxel, surface, cut).terms(max_queries)
 
 
 def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048,
-              surface: np.ndarray | None = None) -> float:
+              surface: np.ndarray | None = None, interior: np.ndarray | None = None) -> float:
     """Concavity ``max(h, h_s, k R_v)`` of a voxel part (CoACD's Eq. 4, computed digitally).
 
     Parameters
@@ -348,6 +388,8 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         Budget of deficit points queried for the Hausdorff term.
     surface : (X, Y, Z, 3) float, optional
         :func:`surface_offsets` of the shape; without it ``h_s`` is 0.
+    interior : (X, Y, Z) bool, optional
+        The whole shape, when the part is a piece of it (see :func:`concavity_terms`).
 
     Returns
     -------
@@ -355,16 +397,17 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         A length in normalized units; 0 for a digitised convex body and for degenerate
         (tiny, linear, non-axis-coplanar) parts.
     """
-    return concavity_terms(part, voxel=voxel, max_queries=max_queries,
-                           surface=surface).value(k)
+    return concavity_terms(part, voxel=voxel, max_queries=max_queries, surface=surface,
+                           interior=interior).value(k)
 
 
 class PartHull:
-    """Two-phase concavity of one cropped part: the hull count now, ``h`` on demand.
+    """Two-phase concavity of one cropped part: the hull count now, ``h`` and ``h_s`` on
+    demand.
 
-    The volume term needs only the hull; the Hausdorff terms (the costly distance queries)
-    are computed by :meth:`terms` when first asked, so a search can rank cuts by the lower
-    bound ``k R_v`` and compute ``h`` only for the cuts it keeps.
+    The volume term needs only the hull; the distance terms (the costly queries) are
+    computed by :meth:`terms` when first asked, so a search can rank cuts by the lower
+    bound ``k R_v`` and compute ``h`` and ``h_s`` only for the cuts it keeps.
 
     Parameters
     ----------
@@ -374,25 +417,29 @@ class PartHull:
         Voxel edge in normalized units.
     surface : (x, y, z, 3) float, optional
         :func:`surface_offsets` cropped like ``mask``; enables the surface term ``h_s``.
+    cut : (x, y, z) bool, optional
+        :func:`cut_faces` of the part, which ``h_s`` does not measure near.
     """
 
-    def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None):
+    def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None,
+                 cut: np.ndarray | None = None):
         self.voxel = voxel
         self.n = n = int(mask.sum())
         self.n_hull, self._mask, self._deficit, self._nd_raw = n, None, None, 0
         self._terms: ConcavityTerms | None = None
         self._surface = None
-        if surface is not None and n >= 4:
-            self._surface = (mask, surface)
         flat = [ax for ax in range(3) if mask.shape[ax] == 1]
         if n < 4 or len(flat) >= 2:      # tiny, or a straight line of voxels: convex
             return
+        if surface is not None:
+            self._surface = (mask, surface, cut)
         scale = 1
         if flat:                          # one voxel thick: extrude to two layers
             mask = np.concatenate([mask, mask], axis=flat[0])
             scale = 2
         hull = _hull_mask(mask)
         if hull is None:
+            self._surface = None
             return
         hull |= mask                      # guards against round-off at hull vertices
         deficit = hull & ~mask
@@ -416,7 +463,7 @@ class PartHull:
         return k * self.rv
 
     def terms(self, max_queries: int = 2048) -> ConcavityTerms:
-        """All terms, computing ``h`` on first call."""
+        """All terms, computing ``h`` and ``h_s`` on first call."""
         if self._terms is None:
             h = hs = 0.0
             if self._deficit is not None:

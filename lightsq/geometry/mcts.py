@@ -23,6 +23,11 @@ A cut is admissible only if every piece keeps ``min_part_voxels`` voxels (no sli
 part is left alone once its concavity is below ``threshold``, it has no admissible cut, or
 the search finds no path that lowers the cost; the loop ends there or at ``max_parts``.
 
+Given the shape's surface (:func:`~lightsq.geometry.convexity.surface_offsets`), a second
+pass runs the same loop on the first pass's parts with the surface term ``h_s`` in every
+concavity: it reopens the parts whose crease the lattice missed. Parts the first pass
+could not improve stay as they are, and ``max_parts`` counts both passes.
+
 Speed: every part is identified by a hash of its voxel set, and its concavity, its split
 by each plane and its ranking of cuts are computed once (axis-aligned cuts commute, so
 different paths meet the same parts again). Each tree node offers only its target part's
@@ -39,7 +44,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from .convexity import PartHull
+from .convexity import PartHull, box_slices, cut_faces
 from .grid import Grid
 from .slices import Plane
 
@@ -79,17 +84,17 @@ def _write(parts, shape) -> np.ndarray:
     out = np.full(shape, -1, np.int32)
     for new, (_, _, j) in enumerate(sorted(order)):
         lo, m = parts[j]
-        box = tuple(slice(o, o + n) for o, n in zip(lo, m.shape))
-        out[box][m] = new
+        out[box_slices(lo, m.shape)][m] = new
     return out
 
 
 class _Parts:
     """Registry of parts (cropped masks), their concavities, splits and ranked cuts."""
 
-    def __init__(self, planes, voxel, min_voxels, k_rv, threshold, eta, surface=None):
+    def __init__(self, planes, voxel, min_voxels, k_rv, threshold, eta, surface=None,
+                 interior=None):
         self.planes, self.voxel, self.min_voxels, self.k_rv = planes, voxel, min_voxels, k_rv
-        self.thr, self.eta, self.surface = threshold, eta, surface
+        self.thr, self.eta, self.surface, self.interior = threshold, eta, surface, interior
         self.lo, self.mask, self.hull = {}, {}, {}
         self._split, self._ranked = {}, {}
 
@@ -101,9 +106,11 @@ class _Parts:
         key = h.digest()
         if key not in self.hull:
             self.lo[key], self.mask[key] = lo, mask
-            surface = None if self.surface is None else \
-                self.surface[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
-            self.hull[key] = PartHull(mask, self.voxel, surface)
+            surface = cut = None
+            if self.surface is not None:
+                surface = self.surface[box_slices(lo, mask.shape)]
+                cut = cut_faces(lo, mask, self.interior)
+            self.hull[key] = PartHull(mask, self.voxel, surface, cut)
         return key
 
     def size(self, key) -> int:
@@ -223,10 +230,10 @@ def _glue(lab: np.ndarray, cut: int, n: int, min_voxels: int) -> np.ndarray:
 class _Search:
     """One decomposition: greedy or MCTS steps over a :class:`_Parts` registry."""
 
-    def __init__(self, parts: _Parts, part_penalty, max_parts, branching):
+    def __init__(self, parts: _Parts, part_penalty, max_parts, branching, frozen: set[bytes]):
         self.P, self.pen, self.max_parts, self.branching = parts, part_penalty, max_parts, \
             branching
-        self.frozen: set[bytes] = set()
+        self.frozen = frozen              # parts no cut improves (shared across passes)
 
     def excess(self, key) -> float:
         return 0.0 if key in self.frozen else max(self.P.conc(key) - self.P.thr, 0.0)
@@ -386,9 +393,8 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
     frozen: set[bytes] = set()
     for field in passes:
         reg = _Parts(list(planes), grid.voxel, int(min_part_voxels), k_rv, float(threshold),
-                     eta, field)
-        search = _Search(reg, part_penalty, int(max_parts), int(branching))
-        search.frozen = frozen
+                     eta, field, interior)
+        search = _Search(reg, part_penalty, int(max_parts), int(branching), frozen)
         state = tuple(sorted(reg.add(lo, m) for lo, m in pieces))
         state = _decompose(search, state, max_depth, iterations, rng, c_ucb)
         pieces = [(reg.lo[k], reg.mask[k]) for k in state]
@@ -418,5 +424,3 @@ def greedy_split(interior: np.ndarray, grid: Grid, planes: list[Plane], **kw) ->
     """:func:`convex_split` with one-step greedy cutting (``max_depth=1``), for ablation."""
     kw["max_depth"] = 1
     return convex_split(interior, grid, planes, **kw)
-
-

@@ -64,8 +64,9 @@ class MCTSSplit(Stage):
 
     inputs = (keys.SDF, keys.GRID, keys.PLANES)
     outputs = (keys.PARTS,)
-    version = 4  # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top
-    # one; 4: the surface term (a second pass)
+    # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top one;
+    # 4: the surface term's second pass
+    version = 4
 
     threshold: float = 0.05
     max_depth: int = 3

@@ -160,17 +160,60 @@ def test_surface_term_sees_the_crease_under_a_hat():
 
 
 def test_rim_left_by_a_cut_a_voxel_off_a_junction_is_not_charged():
-    from lightsq.geometry.convexity import _surface_depth, crop
+    from lightsq.geometry.convexity import _surface_depth, box_slices, crop, cut_faces
     g = Grid(64)
     sdf, own = _snowman_sdf(g)
     S = surface_offsets(sdf, g.voxel)
-    head = (sdf < 0) & (own == 2)
+    inside = sdf < 0
+    head = inside & (own == 2)
     first = np.argwhere(head)[:, 2].min()          # first - 1 is the junction's layer
-    part = (sdf < 0) & ((own == 2) | (own == 1)) & (np.arange(64) >= first - 2)
+    part = inside & ((own == 2) | (own == 1)) & (np.arange(64) >= first - 2)
     lo, mask = crop(part)
-    box = S[tuple(slice(o, o + n) for o, n in zip(lo, mask.shape))]
-    assert _surface_depth(mask, box, band=0) * g.voxel > THR          # the rim's crease
-    assert concavity(part, voxel=g.voxel, surface=S) < THR
+    cut = cut_faces(lo, mask, inside)
+    assert _surface_depth(mask, S[box_slices(lo, mask.shape)], cut, band=0) * g.voxel > THR
+    assert concavity(part, voxel=g.voxel, surface=S, interior=inside) < THR
+    assert concavity(part, voxel=g.voxel, surface=S) > THR    # as a whole shape: a real crease
+
+
+def test_cut_faces_are_where_the_part_meets_the_rest_of_the_shape():
+    from lightsq.geometry.convexity import crop, cut_faces
+    shape = np.zeros((30, 12, 12), bool)
+    shape[2:12, 2:10, 2:10] = True                 # two boxes joined by a 2-voxel neck
+    shape[18:28, 2:10, 2:10] = True
+    shape[12:18, 5:7, 5:7] = True
+    part = shape.copy()
+    part[15:] = False                              # cut across the neck
+    lo, mask = crop(part)
+    cut = cut_faces(lo, mask, shape)
+    # the neck's last layer, although every voxel of it also touches the outside
+    assert np.array_equal(np.argwhere(cut) + lo, np.argwhere(part & np.roll(shape & ~part, -1, 0)))
+    assert cut.sum() == 4 and not cut_faces(*crop(shape), shape).any()
+
+
+def test_the_second_pass_leaves_parts_without_a_missed_crease_alone():
+    g = Grid(48)
+    P = g.centers().reshape(*g.shape, 3)
+    L = _l_shape(g)
+    lo, hi = g.point_of([8, 16, 8]) - g.voxel / 2, g.point_of([39, 31, 15]) + g.voxel / 2
+    lo2, hi2 = g.point_of([8, 16, 8]) - g.voxel / 2, g.point_of([15, 31, 39]) + g.voxel / 2
+    sdf = np.minimum(_box_sdf(P - (lo + hi) / 2, (hi - lo) / 2),
+                     _box_sdf(P - (lo2 + hi2) / 2, (hi2 - lo2) / 2))
+    assert np.array_equal(sdf < 0, L)
+    planes = [_plane(g, 0, i) for i in range(12, 40, 4)] + [_plane(g, 2, i) for i in range(12, 40, 4)]
+    plain = convex_split(L, g, planes, threshold=THR)
+    assert np.array_equal(convex_split(L, g, planes, threshold=THR,
+                                       surface=surface_offsets(sdf, g.voxel)), plain)
+
+
+def test_max_parts_counts_both_passes():
+    g = Grid(64)
+    sdf, own = _snowman_sdf(g)
+    top = (sdf < 0) & (own >= 2)
+    zs = np.argwhere(top)[:, 2]
+    planes = [_plane(g, 2, i) for i in range(zs.min() + 4, zs.max() - 3)]
+    lab = convex_split(top, g, planes, threshold=THR, max_parts=1,
+                       surface=surface_offsets(sdf, g.voxel))
+    assert lab.max() + 1 == 1
 
 
 def test_split_with_the_surface_term_takes_the_hat_off_the_head():

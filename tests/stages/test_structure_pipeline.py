@@ -20,6 +20,7 @@ def _job(path, pipeline, cache, *extra):
 # its middle, head and hat into one part again (S > tau_m there; 0.56-0.69 at 100^3).
 @pytest.mark.parametrize("name, resolution", [("table", 64), ("mug", 64), ("snowman", 100)])
 def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file, tmp_path):
+    # at 100^3 the mesh as the structure benchmark writes it (marching cubes at 96)
     path = shape_file(name, resolution=96 if resolution == 100 else 64)
     results = {}
     for pipeline in ("lightsq", "carve"):
