@@ -110,6 +110,11 @@ class Cache:
 
     def get(self, node: str, key: str) -> dict[str, Any] | None:
         """The stored outputs ``{port: value}`` (arrays read-only), or ``None`` on a miss."""
+        entry = self.load(node, key)
+        return None if entry is None else entry[0]
+
+    def load(self, node: str, key: str) -> tuple[dict[str, Any], dict[str, Any]] | None:
+        """The stored outputs and the entry's ``meta.json``, or ``None`` on a miss."""
         d = self.entry_dir(node, key)
         if not d.is_dir():
             return None
@@ -127,7 +132,7 @@ class Cache:
             outputs = codec.decode(values["outputs"], arrays)
             if not isinstance(outputs, dict):
                 raise ValueError("values.json does not hold a dict of outputs")
-            return outputs
+            return outputs, meta
         except Exception as exc:  # any damage means "recompute", never "crash"
             log.warning("%s: ignoring corrupt cache entry %s (%s: %s)", node, d, type(exc).__name__, exc)
             self._discard(d)

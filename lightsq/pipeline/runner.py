@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import logging
 import time
 from collections.abc import Callable, Iterable, Mapping
@@ -46,7 +45,8 @@ class NodeRecord:
 class RunResult:
     """``artifacts``: every source and computed artifact by name (arrays read-only);
     ``records``: one :class:`NodeRecord` per executed node, in run order;
-    ``keys``: the content key of every artifact."""
+    ``keys``: the content key (:func:`~lightsq.pipeline.codec.hash_value`) of every
+    artifact."""
 
     artifacts: dict[str, Any]
     records: list[NodeRecord]
@@ -64,11 +64,6 @@ class RunResult:
     def ran(self) -> list[str]:
         """Names of the nodes that were computed (not served from the cache)."""
         return [r.name for r in self.records if not r.cached]
-
-
-def artifact_key(node_key: str, port: str) -> str:
-    """Key of an output artifact: depends on the producing recipe, not on the value."""
-    return hashlib.sha256(f"{node_key}\0{port}".encode()).hexdigest()
 
 
 def _type_name(value: Any) -> str:
@@ -110,9 +105,12 @@ def run(
 
     Source arrays are made read-only *in place* (see :func:`freeze`). Nodes run in
     topological order; with a ``cache``, a node whose recipe key is stored is loaded
-    instead of run. A failing stage raises :class:`StageError`, except exceptions that are
-    instances of ``passthrough``, which propagate unchanged. Wiring and source problems
-    raise :class:`PipelineError`.
+    instead of run. A recipe key hashes the node, its stage's implementation, version and
+    parameters, and the *content* keys of its inputs, so a node that reruns and returns
+    what it returned before leaves its descendants cached (a prune threshold that keeps
+    the same primitives reruns prune alone). A failing stage raises :class:`StageError`,
+    except exceptions that are instances of ``passthrough``, which propagate unchanged.
+    Wiring and source problems raise :class:`PipelineError`.
     """
     if targets is not None:
         targets = [targets] if isinstance(targets, str) else list(targets)
@@ -145,10 +143,10 @@ def run(
 
     records: list[NodeRecord] = []
     for node in todo.topological_order():
-        outputs, record = _run_node(node, artifacts, keys, cache, passthrough)
+        outputs, hashes, record = _run_node(node, artifacts, keys, cache, passthrough)
         for port, a in node.outputs.items():
             artifacts[a] = outputs[port]
-            keys[a] = artifact_key(record.key, port)
+            keys[a] = hashes[port]
         records.append(record)
         if on_event is not None:
             on_event(record)
@@ -161,7 +159,8 @@ def _run_node(
     keys: dict[str, str],
     cache: Cache | None,
     passthrough: tuple[type[BaseException], ...],
-) -> tuple[dict[str, Any], NodeRecord]:
+) -> tuple[dict[str, Any], dict[str, str], NodeRecord]:
+    """Load or run one node: its outputs, their content keys and its record."""
     stage = node.stage
     impl = stage.implementation()
     params = stage.params()
@@ -170,13 +169,14 @@ def _run_node(
 
     if cache is not None:
         t0 = time.perf_counter()
-        hit = cache.get(node.name, key)
-        if hit is not None:
-            problem = _check_outputs(node, hit)
+        entry = cache.load(node.name, key)
+        if entry is not None:
+            hit, meta = entry
+            problem = _check_outputs(node, hit) or _missing_hashes(node, meta)
             if problem is None:
                 record = NodeRecord(node.name, impl, key, True, time.perf_counter() - t0)
                 log.info("%s: cached (key %s…)", node.name, key[:12])
-                return hit, record
+                return hit, {p: meta["outputs"][p]["hash"] for p in hit}, record
             log.warning("%s: cached entry %s… does not fit the stage (%s); recomputing", node.name, key[:12], problem)
 
     kwargs = {port: artifacts[a] for port, a in node.inputs.items()}
@@ -194,15 +194,13 @@ def _run_node(
         raise StageError(node.name, impl, problem)
     outputs = {port: freeze(outputs[port]) for port in stage.output_ports()}
     log.info("%s: ran in %.2f s", node.name, seconds)
+    try:
+        hashes = {port: hash_value(v) for port, v in outputs.items()}
+    except TypeError as exc:
+        raise StageError(node.name, impl, f"output cannot be hashed: {exc}") from exc
 
     if cache is not None:
-        try:
-            out_meta = {
-                port: {"artifact": node.outputs[port], "key": artifact_key(key, port), "hash": hash_value(v)}
-                for port, v in outputs.items()
-            }
-        except TypeError as exc:
-            raise StageError(node.name, impl, f"output cannot be cached: {exc}") from exc
+        out_meta = {port: {"artifact": node.outputs[port], "hash": hashes[port]} for port in outputs}
         meta = {
             **Cache.describe(node.name, impl, stage.version, params, input_keys),
             "input_artifacts": dict(node.inputs),
@@ -217,4 +215,14 @@ def _run_node(
         except OSError as exc:
             log.warning("%s: could not write cache entry %s… (%s); continuing", node.name, key[:12], exc)
 
-    return outputs, NodeRecord(node.name, impl, key, False, seconds)
+    return outputs, hashes, NodeRecord(node.name, impl, key, False, seconds)
+
+
+def _missing_hashes(node: Node, meta: dict) -> str | None:
+    """Why a cache entry's meta lacks its outputs' content keys, or ``None``."""
+    outs = meta.get("outputs")
+    if not isinstance(outs, dict) or not all(
+            isinstance(outs.get(p), dict) and isinstance(outs[p].get("hash"), str)
+            for p in node.stage.output_ports()):
+        return "its meta.json lacks the outputs' content keys"
+    return None

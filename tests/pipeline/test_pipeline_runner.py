@@ -232,10 +232,10 @@ def test_meta_json_holds_the_recipe(tmp_path):
     assert meta["implementation"] == Mul.implementation() and meta["version"] == 1
     assert meta["params"] == {"label": "inc", "factor": 1.0}
     assert meta["inputs"] == {"x": r.keys["a"]} and meta["input_artifacts"] == {"x": "a"}
-    assert meta["outputs"]["y"]["artifact"] == "b" and meta["outputs"]["y"]["key"] == r.keys["b"]
     from lightsq.pipeline import hash_value
 
-    assert meta["outputs"]["y"]["hash"] == hash_value(r["b"])
+    assert meta["outputs"]["y"] == {"artifact": "b", "hash": r.keys["b"]}
+    assert r.keys["b"] == hash_value(r["b"])                 # keys are content keys
     assert meta["seconds"] >= 0 and meta["created"]
     assert Cache.cache_key(meta["node"], meta["implementation"], meta["version"], meta["params"], meta["inputs"]) == rec.key
 
@@ -278,3 +278,32 @@ def test_events_and_log_lines(tmp_path, caplog):
     assert set(r.seconds_by_node()) == {"double", "inc", "side", "join"}
     assert "inc: ran in " in caplog.text
     assert f"inc: cached (key {r.records[1].key[:12]}…)" in caplog.text
+
+
+@dataclass(frozen=True)
+class Cap(Stage):
+    inputs = (X,)
+    outputs = (Y,)
+    version = 1
+    cap: float = 10.0
+
+    def __call__(self, x):
+        CALLS["cap"] += 1
+        return {"y": np.minimum(x, self.cap)}
+
+
+def _capped(cap):
+    return Pipeline([Node("cap", Cap(cap), outputs={"y": "a"}),
+                     Node("double", Mul("double"), inputs={"x": "a"}, outputs={"y": "b"})],
+                    sources=["x"])
+
+
+def test_a_rerun_that_returns_the_same_value_leaves_its_descendants_cached(tmp_path):
+    cache = Cache(tmp_path)
+    x = {"x": np.arange(3.0)}
+    first = run(_capped(10.0), x, cache=cache)
+    same = run(_capped(20.0), x, cache=cache)      # a cap that binds nowhere: same output
+    assert same.ran() == ["cap"] and same.cache_hits() == ["double"]
+    assert np.array_equal(same["b"], first["b"]) and CALLS["double"] == 1
+    other = run(_capped(1.0), x, cache=cache)      # a cap that binds: double reruns
+    assert other.ran() == ["cap", "double"] and np.array_equal(other["b"], [0.0, 2.0, 2.0])

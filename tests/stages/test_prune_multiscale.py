@@ -40,6 +40,20 @@ def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path
     assert {p.category for p in every} <= {"main", "connector", "offcut"}
 
 
+def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_file, tmp_path):
+    path = shape_file("snowman")
+    base = _job(path, tmp_path)
+    nudged = _job(path, tmp_path, "stage.prune.t_offcut=2.500001")
+    ran = set(nudged.metrics["seconds"]) - set(nudged.metrics["cache_hits"])
+    assert ran == {"prune"}                        # multiscale, export, evaluate: cached
+    assert nudged.metrics["N"] == base.metrics["N"] and nudged.metrics["iou"] == base.metrics["iou"]
+    moved = _job(path, tmp_path, "stage.prune.t_offcut=50", "stage.prune.t_connector=50",
+                 "stage.prune.t_main=50")
+    assert {"prune", "multiscale", "export", "evaluate"} <= (
+        set(moved.metrics["seconds"]) - set(moved.metrics["cache_hits"]))
+    assert moved.metrics["N"] < base.metrics["N"]
+
+
 def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, tmp_path):
     path = shape_file("table")
     base = _job(path, tmp_path)

@@ -53,12 +53,15 @@ def test_fill_or_merge_change_does_not_rerun_voxelize_or_slices(shape_file, tmp_
     path = shape_file("l_bracket")
     first = _job(path, "lightsq", tmp_path / "cache")
     assert first.metrics["cache_hits"] == []
+    # what follows the changed stage reruns only if that stage's output changed
     fill = _job(path, "lightsq", tmp_path / "cache", "stage.fill.min_new_voxels=25")
-    assert set(fill.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split",
+    assert set(fill.metrics["cache_hits"]) >= {"voxelize", "slice_planes", "convex_split",
                                                "merge", "block", "regrow", "reference"}
+    assert "fill" not in fill.metrics["cache_hits"]
     merge = _job(path, "lightsq", tmp_path / "cache", "stage.merge.threshold=0.75")
-    assert set(merge.metrics["cache_hits"]) == {"voxelize", "slice_planes", "convex_split",
+    assert set(merge.metrics["cache_hits"]) >= {"voxelize", "slice_planes", "convex_split",
                                                 "reference"}
+    assert "merge" not in merge.metrics["cache_hits"]
     again = _job(path, "lightsq", tmp_path / "cache")
     assert set(again.metrics["cache_hits"]) == set(again.metrics["seconds"])
 
