@@ -205,12 +205,17 @@ def test_the_second_pass_leaves_parts_without_a_missed_crease_alone():
                                        surface=surface_offsets(sdf, g.voxel)), plain)
 
 
-def test_max_parts_counts_both_passes():
-    g = Grid(64)
+def _head_and_hat(g):
+    """The snowman's head + hat, its SDF and parts, and a plane on every inner z face."""
     sdf, own = _snowman_sdf(g)
     top = (sdf < 0) & (own >= 2)
     zs = np.argwhere(top)[:, 2]
-    planes = [_plane(g, 2, i) for i in range(zs.min() + 4, zs.max() - 3)]
+    return sdf, own, top, [_plane(g, 2, i) for i in range(zs.min() + 4, zs.max() - 3)]
+
+
+def test_max_parts_counts_both_passes():
+    g = Grid(64)
+    sdf, _, top, planes = _head_and_hat(g)
     lab = convex_split(top, g, planes, threshold=THR, max_parts=1,
                        surface=surface_offsets(sdf, g.voxel))
     assert lab.max() + 1 == 1
@@ -218,10 +223,7 @@ def test_max_parts_counts_both_passes():
 
 def test_split_with_the_surface_term_takes_the_hat_off_the_head():
     g = Grid(64)
-    sdf, own = _snowman_sdf(g)
-    top = (sdf < 0) & (own >= 2)
-    zs = np.argwhere(top)[:, 2]
-    planes = [_plane(g, 2, i) for i in range(zs.min() + 4, zs.max() - 3)]
+    sdf, own, top, planes = _head_and_hat(g)
     assert convex_split(top, g, planes, threshold=THR).max() + 1 == 1
     lab = convex_split(top, g, planes, threshold=THR, surface=surface_offsets(sdf, g.voxel))
     _check_partition(lab, top)

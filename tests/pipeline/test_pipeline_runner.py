@@ -280,30 +280,19 @@ def test_events_and_log_lines(tmp_path, caplog):
     assert f"inc: cached (key {r.records[1].key[:12]}…)" in caplog.text
 
 
-@dataclass(frozen=True)
-class Cap(Stage):
-    inputs = (X,)
-    outputs = (Y,)
-    version = 1
-    cap: float = 10.0
-
-    def __call__(self, x):
-        CALLS["cap"] += 1
-        return {"y": np.minimum(x, self.cap)}
-
-
-def _capped(cap):
-    return Pipeline([Node("cap", Cap(cap), outputs={"y": "a"}),
-                     Node("double", Mul("double"), inputs={"x": "a"}, outputs={"y": "b"})],
+def _chain(factor):
+    return Pipeline([Node("double", Mul("double", factor), outputs={"y": "a"}),
+                     Node("inc", Mul("inc", 1.0), inputs={"x": "a"}, outputs={"y": "b"})],
                     sources=["x"])
 
 
 def test_a_rerun_that_returns_the_same_value_leaves_its_descendants_cached(tmp_path):
     cache = Cache(tmp_path)
-    x = {"x": np.arange(3.0)}
-    first = run(_capped(10.0), x, cache=cache)
-    same = run(_capped(20.0), x, cache=cache)      # a cap that binds nowhere: same output
-    assert same.ran() == ["cap"] and same.cache_hits() == ["double"]
-    assert np.array_equal(same["b"], first["b"]) and CALLS["double"] == 1
-    other = run(_capped(1.0), x, cache=cache)      # a cap that binds: double reruns
-    assert other.ran() == ["cap", "double"] and np.array_equal(other["b"], [0.0, 2.0, 2.0])
+    zeros = {"x": np.zeros(3)}
+    run(_chain(2.0), zeros, cache=cache)
+    same = run(_chain(3.0), zeros, cache=cache)     # another factor, the same zeros out
+    assert same.ran() == ["double"] and same.cache_hits() == ["inc"] and CALLS["inc"] == 1
+    ones = {"x": np.ones(3)}
+    run(_chain(2.0), ones, cache=cache)
+    other = run(_chain(3.0), ones, cache=cache)     # here the factor shows: inc reruns
+    assert other.ran() == ["double", "inc"] and np.array_equal(other["b"], [3.0, 3.0, 3.0])
