@@ -138,6 +138,11 @@ class Cache:
             self._discard(d)
             return None
 
+    def discard(self, node: str, key: str) -> None:
+        """Remove the entry ``(node, key)`` (a no-op if there is none), e.g. one its reader
+        rejected, so that the recomputed value can take its place."""
+        self._discard(self.entry_dir(node, key))
+
     def _discard(self, d: Path) -> None:
         """Move a damaged entry aside (atomically) and delete it, so a rerun can replace it."""
         trash = d.with_name(f".corrupt-{d.name}-{secrets.token_hex(4)}")

@@ -108,7 +108,8 @@ def run(
     instead of run. A recipe key hashes the node, its stage's implementation, version and
     parameters, and the *content* keys of its inputs, so a node that reruns and returns
     what it returned before leaves its descendants cached (a prune threshold that keeps
-    the same primitives reruns prune alone). A failing stage raises :class:`StageError`,
+    the same primitives reruns prune alone); outputs are hashed with or without a cache.
+    A failing stage, or an output that cannot be hashed, raises :class:`StageError`,
     except exceptions that are instances of ``passthrough``, which propagate unchanged.
     Wiring and source problems raise :class:`PipelineError`.
     """
@@ -178,6 +179,7 @@ def _run_node(
                 log.info("%s: cached (key %s…)", node.name, key[:12])
                 return hit, {p: meta["outputs"][p]["hash"] for p in hit}, record
             log.warning("%s: cached entry %s… does not fit the stage (%s); recomputing", node.name, key[:12], problem)
+            cache.discard(node.name, key)      # else the recomputed entry could not replace it
 
     kwargs = {port: artifacts[a] for port, a in node.inputs.items()}
     t0 = time.perf_counter()
@@ -194,10 +196,12 @@ def _run_node(
         raise StageError(node.name, impl, problem)
     outputs = {port: freeze(outputs[port]) for port in stage.output_ports()}
     log.info("%s: ran in %.2f s", node.name, seconds)
-    try:
-        hashes = {port: hash_value(v) for port, v in outputs.items()}
-    except TypeError as exc:
-        raise StageError(node.name, impl, f"output cannot be hashed: {exc}") from exc
+    hashes = {}
+    for port, v in outputs.items():
+        try:
+            hashes[port] = hash_value(v)
+        except TypeError as exc:
+            raise StageError(node.name, impl, f"output port '{port}' cannot be hashed: {exc}") from exc
 
     if cache is not None:
         out_meta = {port: {"artifact": node.outputs[port], "hash": hashes[port]} for port in outputs}

@@ -1,7 +1,8 @@
 """prune: adaptive residual pruning (§3.4) as a cheap node after the fill.
 
 The fill records the raw update history; this node only classifies and filters, so
-changing a threshold reruns prune and what follows it, nothing upstream.
+changing a threshold reruns prune (and what follows it, if the kept primitives change),
+nothing upstream.
 """
 
 from __future__ import annotations

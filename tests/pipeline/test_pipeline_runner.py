@@ -296,3 +296,33 @@ def test_a_rerun_that_returns_the_same_value_leaves_its_descendants_cached(tmp_p
     run(_chain(2.0), ones, cache=cache)
     other = run(_chain(3.0), ones, cache=cache)     # here the factor shows: inc reruns
     assert other.ran() == ["double", "inc"] and np.array_equal(other["b"], [3.0, 3.0, 3.0])
+
+
+def test_an_entry_without_content_hashes_is_recomputed_once_and_replaced(tmp_path):
+    cache = Cache(tmp_path)
+    first = run(_chain(2.0), {"x": np.ones(3)}, cache=cache)
+    key = {r.name: r.key for r in first.records}["inc"]
+    path = tmp_path / "inc" / key / "meta.json"
+    meta = json.loads(path.read_text())
+    del meta["outputs"]["y"]["hash"]
+    path.write_text(json.dumps(meta))
+    again = run(_chain(2.0), {"x": np.ones(3)}, cache=cache)
+    assert again.ran() == ["inc"] and again.keys == first.keys
+    third = run(_chain(2.0), {"x": np.ones(3)}, cache=cache)
+    assert third.ran() == [] and CALLS["inc"] == 2
+
+
+@dataclass(frozen=True)
+class Unhashable(Stage):
+    inputs = (X,)
+    outputs = (Key("s", object),)
+    version = 1
+
+    def __call__(self, x):
+        return {"s": {1, 2}}
+
+
+def test_an_output_that_cannot_be_hashed_is_a_stage_error():
+    p = Pipeline([Node("bad", Unhashable())], sources=["x"])
+    with pytest.raises(StageError, match="output port 's' cannot be hashed"):
+        run(p, {"x": np.arange(3.0)})
