@@ -246,14 +246,7 @@ def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np
         The shift of each surface voxel's centre in voxel units; NaN off the surface.
     """
     sdf = np.asarray(sdf, dtype=np.float64)
-    inside = sdf < 0
-    padded = np.pad(inside, 1)
-    core = padded[1:-1, 1:-1, 1:-1]
-    on = np.zeros_like(inside)
-    for ax in range(3):
-        for step in (-1, 1):
-            on |= ~np.roll(padded, step, axis=ax)[1:-1, 1:-1, 1:-1]
-    idx = np.argwhere(on & core)
+    idx = np.argwhere(boundary(sdf < 0))
     out = np.full(sdf.shape + (3,), np.nan, np.float32)
     if len(idx) == 0:
         return out
@@ -365,12 +358,9 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
     ConcavityTerms
     """
     lo, mask = crop(part)
-    cut = None
-    if surface is not None:
-        surface = surface[box_slices(lo, mask.shape)]
-        if interior is not None:
-            cut = cut_faces(lo, mask, np.asarray(interior, bool))
-    return PartHull(mask, voxel, surface, cut).terms(max_queries)
+    if interior is not None:
+        interior = np.asarray(interior, bool)
+    return PartHull(mask, voxel, surface, lo=lo, interior=interior).terms(max_queries)
 
 
 def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048,
@@ -415,14 +405,17 @@ class PartHull:
         The part, cropped to its bounding box.
     voxel : float
         Voxel edge in normalized units.
-    surface : (x, y, z, 3) float, optional
-        :func:`surface_offsets` cropped like ``mask``; enables the surface term ``h_s``.
-    cut : (x, y, z) bool, optional
-        :func:`cut_faces` of the part, which ``h_s`` does not measure near.
+    surface : (X, Y, Z, 3) float, optional
+        :func:`surface_offsets` of the shape's grid; enables the surface term ``h_s``.
+    lo : (3,) int
+        First voxel of the part's box in that grid.
+    interior : (X, Y, Z) bool, optional
+        The whole shape, when the part is a piece of it: ``h_s`` does not measure near
+        the part's :func:`cut_faces`.
     """
 
-    def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None,
-                 cut: np.ndarray | None = None):
+    def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None, *,
+                 lo=(0, 0, 0), interior: np.ndarray | None = None):
         self.voxel = voxel
         self.n = n = int(mask.sum())
         self.n_hull, self._mask, self._deficit, self._nd_raw = n, None, None, 0
@@ -431,16 +424,15 @@ class PartHull:
         flat = [ax for ax in range(3) if mask.shape[ax] == 1]
         if n < 4 or len(flat) >= 2:      # tiny, or a straight line of voxels: convex
             return
-        if surface is not None:
-            self._surface = (mask, surface, cut)
-        scale = 1
+        part, scale = mask, 1
         if flat:                          # one voxel thick: extrude to two layers
             mask = np.concatenate([mask, mask], axis=flat[0])
             scale = 2
         hull = _hull_mask(mask)
         if hull is None:
-            self._surface = None
             return
+        if surface is not None:
+            self._surface = (part, surface[box_slices(lo, part.shape)], lo, interior)
         hull |= mask                      # guards against round-off at hull vertices
         deficit = hull & ~mask
         nd_raw = int(deficit.sum())
@@ -469,7 +461,9 @@ class PartHull:
             if self._deficit is not None:
                 h = _max_distance(self._mask, self._deficit, self._nd_raw, max_queries) * self.voxel
             if self._surface is not None:
-                hs = _surface_depth(*self._surface) * self.voxel
+                part, offsets, lo, interior = self._surface
+                cut = None if interior is None else cut_faces(lo, part, interior)
+                hs = _surface_depth(part, offsets, cut) * self.voxel
             ratio = self.n_deficit / self.n_hull if self.n_hull else 0.0
             self._terms = ConcavityTerms(self.n, self.n_hull, h, self.rv, ratio, hs)
             self._mask = self._deficit = self._surface = None

@@ -44,7 +44,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from .convexity import PartHull, box_slices, cut_faces
+from .convexity import PartHull, box_slices
 from .grid import Grid
 from .slices import Plane
 
@@ -106,11 +106,8 @@ class _Parts:
         key = h.digest()
         if key not in self.hull:
             self.lo[key], self.mask[key] = lo, mask
-            surface = cut = None
-            if self.surface is not None:
-                surface = self.surface[box_slices(lo, mask.shape)]
-                cut = cut_faces(lo, mask, self.interior)
-            self.hull[key] = PartHull(mask, self.voxel, surface, cut)
+            self.hull[key] = PartHull(mask, self.voxel, self.surface, lo=lo,
+                                      interior=self.interior)
         return key
 
     def size(self, key) -> int:
