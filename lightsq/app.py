@@ -77,12 +77,14 @@ def _version(dist: str) -> str:
         return "unknown"
 
 
-def execute(cfg: DictConfig, mesh=None):
+def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None):
     """Load the configured input and run the configured pipeline through its cache.
 
     ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; its
-    source is then unknown. Returns ``(RunResult, mesh, source, path)``.
+    source is then unknown. ``pipeline`` is ``build_pipeline(cfg)`` when given already.
+    Returns ``(RunResult, mesh, source, path)``.
     """
+    pipeline = build_pipeline(cfg) if pipeline is None else pipeline
     path = input_path(cfg)
     source = SourceFile()
     if mesh is None:
@@ -91,7 +93,7 @@ def execute(cfg: DictConfig, mesh=None):
             log.warning("%s: %s", path, note)
         source = SourceFile(str(path.resolve()), mesh_file_hash(path))
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
-    result = run(build_pipeline(cfg), {keys.MESH.name: mesh, keys.SOURCE.name: source},
+    result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source},
                  cache=cache, passthrough=(LightSQError,))
     return result, mesh, source, path
 
@@ -100,9 +102,13 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
     """Run the configured pipeline on the configured input and fill ``run_dir``.
 
     ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``.
+    ``metrics["wall_seconds"]`` counts loading the mesh and running every stage; building
+    the stage graph comes first, off the clock, since its first use in a process imports
+    the stage modules, which no later job pays.
     """
+    pipeline = build_pipeline(cfg)
     started = time.perf_counter()
-    result, mesh, source, path = execute(cfg, mesh)
+    result, mesh, source, path = execute(cfg, mesh, pipeline)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}

@@ -12,21 +12,27 @@ Protocol
   For a set of primitives the scene holds all their tessellations at once.
 * **Chamfer distance**: ``mean_a min_b |a - b| + mean_b min_a |a - b|`` (L2, not squared).
 * **EMD**: the exact optimal-transport mean distance between ``n`` points drawn from each
-  set; with equal counts it is an assignment problem, solved exactly. EMD falls as
-  ``n`` grows, so always state ``n`` (2,000 in :func:`lightsq.metrics.evaluate`).
+  set. With equal counts and equal weights the optimal plan is a one-to-one matching
+  (Birkhoff), so this is the assignment problem's optimum; it is solved by POT's network
+  simplex, which reaches the same value as an assignment solver (scipy's
+  ``linear_sum_assignment``) in a more even time: 0.4-0.6 s at 2,000 points where the
+  assignment took 0.4-1.7 s, slowest when the two sets are far apart. EMD falls as ``n``
+  grows, so always state ``n`` (2,000 in :func:`lightsq.metrics.evaluate`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import open3d as o3d
-from scipy.optimize import linear_sum_assignment
+import ot
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from lightsq.geometry import superquadric
 
 _GOLDEN_ANGLE = np.pi * (3.0 - np.sqrt(5.0))
+#: Network-simplex iterations allowed: 2,000-point problems take under 10^5.
+_EMD_MAX_ITER = 10**8
 
 
 def fibonacci_directions(n: int) -> np.ndarray:
@@ -147,15 +153,23 @@ def earth_movers_distance(a: np.ndarray, b: np.ndarray, n: int = 2000, seed: int
     -------
     float
         ``min_σ mean_i |a_i - b_σ(i)|`` over one-to-one matchings σ.
+
+    Raises
+    ------
+    RuntimeError
+        If the solver stops before optimality (it is given far more iterations than
+        2,000-point problems take), so an inexact value is never returned.
     """
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     m = min(n, len(a), len(b))
     rng = np.random.default_rng(seed)
     a = a[rng.choice(len(a), size=m, replace=False)]
     b = b[rng.choice(len(b), size=m, replace=False)]
-    cost = cdist(a, b)
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].mean())
+    weights = np.full(m, 1.0 / m)
+    value, log = ot.emd2(weights, weights, cdist(a, b), numItermax=_EMD_MAX_ITER, log=True)
+    if log["result_code"] != 1:  # 1: optimal
+        raise RuntimeError(f"EMD: the transport solver stopped early ({log['warning']})")
+    return float(value)
 
 
 def tessellate_all(primitives, n_lat: int = 24, n_lon: int = 48) -> tuple[np.ndarray, np.ndarray]:

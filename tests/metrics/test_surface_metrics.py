@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 import pytest
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial.distance import cdist
 
+from lightsq.metrics import surface
 from lightsq.metrics import (
     chamfer_distance,
     earth_movers_distance,
@@ -54,6 +57,27 @@ def test_emd():
     # Subsampling is seeded.
     b = rng.uniform(-1, 1, size=(500, 3))
     assert earth_movers_distance(a, b, n=200, seed=4) == earth_movers_distance(a, b, n=200, seed=4)
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.5, 3.0])
+def test_emd_is_the_assignment_optimum(shift):
+    # The transport solver against an assignment solver: the same optimum, from sets that
+    # overlap to sets far apart (where the assignment solver is slowest).
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(400, 3))
+    b = 0.7 * rng.normal(size=(400, 3)) + shift
+    cost = cdist(a, b)
+    rows, cols = linear_sum_assignment(cost)
+    assert earth_movers_distance(a, b, n=400) == pytest.approx(cost[rows, cols].mean(), rel=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:numItermax reached")
+def test_emd_refuses_an_unfinished_solve(monkeypatch):
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=(300, 3)), rng.normal(size=(300, 3)) + 1.0
+    monkeypatch.setattr(surface, "_EMD_MAX_ITER", 10)
+    with pytest.raises(RuntimeError, match="stopped early"):
+        earth_movers_distance(a, b, n=300)
 
 
 def test_visible_points_of_overlapping_boxes_avoid_the_buried_surface():

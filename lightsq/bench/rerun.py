@@ -1,0 +1,90 @@
+"""Rerun benchmark: what a threshold-only rerun costs against the full run.
+
+    python -m lightsq.bench.rerun MESH [MESH ...] [--change KEY=VALUE ...] [--cache DIR]
+
+For each mesh: the full ``lightsq`` run, every stage computed into the stage cache, then
+the same config with the ``--change`` overrides (default ``stage.prune.t_main=2.0``,
+which changes the kept primitives of every development mesh), served from that cache.
+Reported per mesh: both jobs' ``wall_seconds`` (loading the mesh and every stage, as in
+``metrics.json``) and the sum of their recorded stage times, the rerun as a share of the
+full run by each, N before and after, and the stages the rerun computed; then the
+median and the total share over the meshes.
+
+All jobs run in this one process, as the jobs of a sweep (``lightsq -m``) or of the
+Python API do; starting a process (imports, Hydra: about 2 s) is paid by any run and is
+on no job's clock. The cache is a fresh temporary folder unless ``--cache`` names an
+empty one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+from pathlib import Path
+
+from ..api import load_config
+from ..app import run_job
+
+
+def measure(mesh_path: str, cache: Path, change=(), overrides=()) -> dict:
+    """The full run and the changed rerun of one mesh, through ``cache``."""
+    base = [f"input={mesh_path}", f"cache.dir={cache}", *overrides]
+    full = run_job(load_config("lightsq", base), None).metrics
+    if full["cache_hits"]:
+        raise SystemExit(f"lightsq.bench.rerun: {cache}: the cache already holds stages of "
+                         f"{mesh_path} ({', '.join(full['cache_hits'])}); use an empty folder")
+    rerun = run_job(load_config("lightsq", [*base, *change]), None).metrics
+    return {"mesh": mesh_path, "full": full, "rerun": rerun}
+
+
+def shares(row: dict) -> tuple[float, float]:
+    """The rerun's share of the full run, by wall seconds and by summed stage seconds."""
+    full, rerun = row["full"], row["rerun"]
+    return (rerun["wall_seconds"] / full["wall_seconds"],
+            sum(rerun["seconds"].values()) / sum(full["seconds"].values()))
+
+
+def report(rows: list[dict]) -> str:
+    lines = ["| mesh | full s | rerun s | by wall | by stages | N | rerun computed |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        full, rerun = r["full"], r["rerun"]
+        wall, stages = shares(r)
+        computed = [s for s in rerun["seconds"] if s not in rerun["cache_hits"]]
+        lines.append(f"| {Path(r['mesh']).name} | {full['wall_seconds']:.2f} | "
+                     f"{rerun['wall_seconds']:.2f} | {100 * wall:.1f} % | {100 * stages:.1f} % | "
+                     f"{full['N']} → {rerun['N']} | {', '.join(computed)} |")
+    by_wall, by_stages = zip(*map(shares, rows))
+    total = [sum(r[k]["wall_seconds"] for r in rows) for k in ("rerun", "full")]
+    total_stages = [sum(sum(r[k]["seconds"].values()) for r in rows) for k in ("rerun", "full")]
+    lines += ["", f"median share: {100 * statistics.median(by_wall):.2f} % by wall, "
+                  f"{100 * statistics.median(by_stages):.2f} % by stage times; all together: "
+                  f"{100 * total[0] / total[1]:.2f} % by wall, "
+                  f"{100 * total_stages[0] / total_stages[1]:.2f} % by stage times"]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("meshes", nargs="+")
+    ap.add_argument("--change", nargs="+", default=["stage.prune.t_main=2.0"],
+                    help="the overrides the rerun adds (a threshold change)")
+    ap.add_argument("--override", nargs="*", default=[], help="overrides of both jobs")
+    ap.add_argument("--cache", type=Path, help="an empty folder for the stage cache")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="lightsq-rerun-") as tmp:
+        cache = args.cache or Path(tmp)
+        rows = []
+        for m in args.meshes:
+            rows.append(measure(m, cache, args.change, args.override))
+            wall, stages = shares(rows[-1])
+            print(f"{m}: full {rows[-1]['full']['wall_seconds']:.2f} s, rerun "
+                  f"{rows[-1]['rerun']['wall_seconds']:.2f} s ({100 * wall:.1f} % by wall, "
+                  f"{100 * stages:.1f} % by stage times)", flush=True)
+    print("\n" + report(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
