@@ -22,7 +22,6 @@ evaluation frame.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,33 +103,24 @@ def evaluate(mesh, mesh_inside: np.ndarray, primitives: Sequence[Primitive], fra
 
 def score(reference: Reference, mesh_inside: np.ndarray, primitives: Sequence[Primitive],
           frame: Frame, grid: Grid) -> dict:
-    """:func:`evaluate` with the input's side already sampled (:func:`reference_samples`).
-
-    The EMD solve, the longest step, runs on a second thread (the solver releases the
-    GIL) while this one counts voxels and measures CD; the values do not depend on it.
-    """
+    """:func:`evaluate` with the input's side already sampled (:func:`reference_samples`)."""
     seed = reference.seed
     primitives = list(primitives)
     mesh_inside = np.asarray(mesh_inside, dtype=bool)
     if mesh_inside.shape != grid.shape:
         raise ValueError(f"mesh_inside has shape {mesh_inside.shape}, grid is {grid.shape}")
+    counts = coverage_counts(primitives, grid)
+    out = {"N": len(primitives), "iou": mask_iou(mesh_inside, counts > 0),
+           "overlap_rate": overlap_rate(counts)}
     pv, pf = tessellate_all(primitives)
     if len(pf) == 0:
-        return {"N": 0, **_volume_metrics(mesh_inside, primitives, grid),
-                "cd": float("inf"), "emd": float("inf")}
+        out.update(cd=float("inf"), emd=float("inf"))
+        return out
     # Normalized p -> input x = center + scale p -> evaluation frame (x - c) / h.
     c, h = reference.center, reference.half
     pv = (np.asarray(frame.center) - c) / h + (float(frame.scale) / h) * pv
     a = reference.points
     b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        emd = pool.submit(earth_movers_distance, a, b, n=N_POINTS_EMD, seed=seed)
-        out = {"N": len(primitives), **_volume_metrics(mesh_inside, primitives, grid),
-               "cd": chamfer_distance(a, b)}
-        out["emd"] = emd.result()
+    out["cd"] = chamfer_distance(a, b)
+    out["emd"] = earth_movers_distance(a, b, n=N_POINTS_EMD, seed=seed)
     return out
-
-
-def _volume_metrics(mesh_inside: np.ndarray, primitives, grid: Grid) -> dict:
-    counts = coverage_counts(primitives, grid)
-    return {"iou": mask_iou(mesh_inside, counts > 0), "overlap_rate": overlap_rate(counts)}
