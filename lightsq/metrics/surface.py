@@ -156,12 +156,16 @@ def earth_movers_distance(a: np.ndarray, b: np.ndarray, n: int = 2000, seed: int
 
     Raises
     ------
+    ValueError
+        If either set is empty.
     RuntimeError
         If the solver stops before optimality (it is given far more iterations than
         2,000-point problems take), so an inexact value is never returned.
     """
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     m = min(n, len(a), len(b))
+    if m == 0:
+        raise ValueError("EMD: a point set is empty")
     rng = np.random.default_rng(seed)
     a = a[rng.choice(len(a), size=m, replace=False)]
     b = b[rng.choice(len(b), size=m, replace=False)]

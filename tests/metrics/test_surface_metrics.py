@@ -80,6 +80,11 @@ def test_emd_refuses_an_unfinished_solve(monkeypatch):
         earth_movers_distance(a, b, n=300)
 
 
+def test_emd_of_an_empty_set_is_an_error():
+    with pytest.raises(ValueError, match="empty"):
+        earth_movers_distance(np.zeros((0, 3)), np.ones((5, 3)))
+
+
 def test_visible_points_of_overlapping_boxes_avoid_the_buried_surface():
     va, fa = _box((0.0, 0.0, 0.0), (2.0, 1.0, 1.0))
     vb, fb = _box((1.0, 0.5, 0.25), (3.0, 1.5, 0.75))
