@@ -27,7 +27,8 @@ from .stages import keys
 log = logging.getLogger("lightsq")
 
 SAMPLE_MESH = Path(__file__).resolve().parent / "data" / "sample_figure.ply"
-_DEPENDENCIES = ("numpy", "scipy", "open3d", "pymeshlab", "networkx", "hydra-core", "omegaconf")
+_DEPENDENCIES = ("numpy", "scipy", "open3d", "pymeshlab", "networkx", "hydra-core", "omegaconf",
+                 "pot")
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Rerun benchmark: what a threshold-only rerun costs against the full run.
 
     python -m lightsq.bench.rerun MESH [MESH ...] [--change KEY=VALUE ...] [--cache DIR]
+                                  [--override KEY=VALUE ...]
 
 For each mesh: the full ``lightsq`` run, every stage computed into the stage cache, then
 the same config with the ``--change`` overrides (default ``stage.prune.t_main=2.0``,
@@ -28,12 +29,16 @@ from ..app import run_job
 
 
 def measure(mesh_path: str, cache: Path, change=(), overrides=()) -> dict:
-    """The full run and the changed rerun of one mesh, through ``cache``."""
+    """The full run and the changed rerun of one mesh, through ``cache``.
+
+    Raises ``ValueError`` if the cache held stages of the full run already: the "full"
+    run would then be a rerun itself.
+    """
     base = [f"input={mesh_path}", f"cache.dir={cache}", *overrides]
     full = run_job(load_config("lightsq", base), None).metrics
     if full["cache_hits"]:
-        raise SystemExit(f"lightsq.bench.rerun: {cache}: the cache already holds stages of "
-                         f"{mesh_path} ({', '.join(full['cache_hits'])}); use an empty folder")
+        raise ValueError(f"{cache}: the cache already holds stages of {mesh_path} "
+                         f"({', '.join(full['cache_hits'])}); use an empty folder")
     rerun = run_job(load_config("lightsq", [*base, *change]), None).metrics
     return {"mesh": mesh_path, "full": full, "rerun": rerun}
 
@@ -46,6 +51,7 @@ def shares(row: dict) -> tuple[float, float]:
 
 
 def report(rows: list[dict]) -> str:
+    """A Markdown table of the rows, then the median and total shares."""
     lines = ["| mesh | full s | rerun s | by wall | by stages | N | rerun computed |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -58,10 +64,10 @@ def report(rows: list[dict]) -> str:
     by_wall, by_stages = zip(*map(shares, rows))
     total = [sum(r[k]["wall_seconds"] for r in rows) for k in ("rerun", "full")]
     total_stages = [sum(sum(r[k]["seconds"].values()) for r in rows) for k in ("rerun", "full")]
-    lines += ["", f"median share: {100 * statistics.median(by_wall):.2f} % by wall, "
-                  f"{100 * statistics.median(by_stages):.2f} % by stage times; all together: "
-                  f"{100 * total[0] / total[1]:.2f} % by wall, "
-                  f"{100 * total_stages[0] / total_stages[1]:.2f} % by stage times"]
+    lines += ["", (f"median share: {100 * statistics.median(by_wall):.2f} % by wall, "
+                   f"{100 * statistics.median(by_stages):.2f} % by stage times; all together: "
+                   f"{100 * total[0] / total[1]:.2f} % by wall, "
+                   f"{100 * total_stages[0] / total_stages[1]:.2f} % by stage times")]
     return "\n".join(lines)
 
 
@@ -73,11 +79,16 @@ def main(argv=None) -> int:
     ap.add_argument("--override", nargs="*", default=[], help="overrides of both jobs")
     ap.add_argument("--cache", type=Path, help="an empty folder for the stage cache")
     args = ap.parse_args(argv)
+    if args.cache is not None and args.cache.is_dir() and any(args.cache.iterdir()):
+        ap.error(f"--cache {args.cache}: the folder is not empty")
     with tempfile.TemporaryDirectory(prefix="lightsq-rerun-") as tmp:
         cache = args.cache or Path(tmp)
         rows = []
         for m in args.meshes:
-            rows.append(measure(m, cache, args.change, args.override))
+            try:
+                rows.append(measure(m, cache, args.change, args.override))
+            except ValueError as err:
+                ap.exit(1, f"lightsq.bench.rerun: {err}\n")
             wall, stages = shares(rows[-1])
             print(f"{m}: full {rows[-1]['full']['wall_seconds']:.2f} s, rerun "
                   f"{rows[-1]['rerun']['wall_seconds']:.2f} s ({100 * wall:.1f} % by wall, "

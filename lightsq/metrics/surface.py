@@ -14,25 +14,56 @@ Protocol
 * **EMD**: the exact optimal-transport mean distance between ``n`` points drawn from each
   set. With equal counts and equal weights the optimal plan is a one-to-one matching
   (Birkhoff), so this is the assignment problem's optimum; it is solved by POT's network
-  simplex, which reaches the same value as an assignment solver (scipy's
-  ``linear_sum_assignment``) in a more even time: 0.4-0.6 s at 2,000 points where the
-  assignment took 0.4-1.7 s, slowest when the two sets are far apart. EMD falls as ``n``
+  simplex, which reaches the same value as an assignment solver in a more even time (an
+  assignment solver slows down most when the two sets lie far apart). EMD falls as ``n``
   grows, so always state ``n`` (2,000 in :func:`lightsq.metrics.evaluate`).
 """
 
 from __future__ import annotations
 
+import os
+import sys
+import warnings
+
 import numpy as np
 import open3d as o3d
-import ot
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from lightsq.geometry import superquadric
 
 _GOLDEN_ANGLE = np.pi * (3.0 - np.sqrt(5.0))
-#: Network-simplex iterations allowed: 2,000-point problems take under 10^5.
-_EMD_MAX_ITER = 10**8
+#: Network-simplex iterations allowed. The development meshes' 2,000-point problems took
+#: 32,000-64,000 (the least power-of-two multiple of 1,000 that reached the optimum).
+_EMD_MAX_ITER = 10**7
+#: POT imports every array library it finds installed (PyTorch, JAX, ...) to offer them
+#: as backends; the EMD here needs NumPy only.
+_POT_BACKENDS_OFF = ("POT_BACKEND_DISABLE_PYTORCH", "POT_BACKEND_DISABLE_JAX",
+                     "POT_BACKEND_DISABLE_CUPY", "POT_BACKEND_DISABLE_TENSORFLOW")
+
+
+def transport_solver():
+    """POT's exact EMD solver (``ot.emd2``), imported on first use.
+
+    Importing POT costs ~0.3 s, which only a process that scores primitives pays; the
+    evaluate stage asks for it when built, before any job's clock starts. Unless POT is
+    imported already, its optional backends are turned off for the import, which spares
+    a process loading PyTorch or JAX (seconds and hundreds of MB) where they are
+    installed; code that later uses POT with those arrays in the same process must then
+    import POT first.
+    """
+    saved = {k: os.environ.get(k) for k in _POT_BACKENDS_OFF}
+    if "ot" not in sys.modules:
+        os.environ.update(dict.fromkeys(_POT_BACKENDS_OFF, "1"))
+    try:
+        import ot
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return ot.emd2
 
 
 def fibonacci_directions(n: int) -> np.ndarray:
@@ -157,22 +188,29 @@ def earth_movers_distance(a: np.ndarray, b: np.ndarray, n: int = 2000, seed: int
     Raises
     ------
     ValueError
-        If either set is empty.
+        If either set is empty or a coordinate is not finite.
     RuntimeError
-        If the solver stops before optimality (it is given far more iterations than
+        If the solver ends without an optimum (it is allowed far more iterations than
         2,000-point problems take), so an inexact value is never returned.
     """
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     m = min(n, len(a), len(b))
     if m == 0:
-        raise ValueError("EMD: a point set is empty")
+        raise ValueError(f"EMD: a point set is empty ({len(a)} and {len(b)} points)")
     rng = np.random.default_rng(seed)
     a = a[rng.choice(len(a), size=m, replace=False)]
     b = b[rng.choice(len(b), size=m, replace=False)]
+    cost = cdist(a, b)
+    if not np.isfinite(cost).all():
+        raise ValueError("EMD: a point has a coordinate that is not finite")
     weights = np.full(m, 1.0 / m)
-    value, log = ot.emd2(weights, weights, cdist(a, b), numItermax=_EMD_MAX_ITER, log=True)
-    if log["result_code"] != 1:  # 1: optimal
-        raise RuntimeError(f"EMD: the transport solver stopped early ({log['warning']})")
+    with warnings.catch_warnings():  # a failure is raised below, with the problem's size
+        warnings.simplefilter("ignore", UserWarning)
+        value, info = transport_solver()(weights, weights, cost, numItermax=_EMD_MAX_ITER,
+                                         log=True)
+    if info["result_code"] != 1:  # 1: optimal
+        raise RuntimeError(f"EMD: the network simplex ended without an optimum on {m} points "
+                           f"in at most {_EMD_MAX_ITER} iterations ({info['warning']})")
     return float(value)
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..metrics import reference_samples, score
+from ..metrics.surface import transport_solver
 from ..pipeline import Stage
 from . import keys
 
@@ -38,6 +39,9 @@ class Evaluate(Stage):
     inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES)
     outputs = (keys.METRICS,)
     version = 3  # 3: the reference's seed seeds the primitives' side too
+
+    def __post_init__(self):
+        transport_solver()  # its import happens now, as the pipeline is built
 
     def __call__(self, reference, sdf, grid, frame, primitives):
         return {"metrics": score(reference, np.asarray(sdf) < 0, tuple(primitives), frame, grid)}

@@ -34,5 +34,7 @@ def test_rerun_recomputes_prune_onwards_and_reports_its_share(tmp_path):
     assert "| snowman.ply |" in table and "prune, multiscale, export, evaluate" in table
     assert f"{100 * wall:.2f} % by wall" in table
     # A cache that already holds the run would make the "full" run a rerun too.
-    with pytest.raises(SystemExit, match="already holds stages of"):
+    with pytest.raises(ValueError, match="already holds stages of"):
         rerun.measure(path, cache, DROP, FAST)
+    with pytest.raises(SystemExit):
+        rerun.main([path, "--cache", str(cache)])

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import open3d as o3d
 import pytest
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
-from lightsq.metrics import surface
 from lightsq.metrics import (
     chamfer_distance,
     earth_movers_distance,
     fibonacci_directions,
+    surface,
     visible_surface_points,
 )
 
@@ -76,7 +80,7 @@ def test_emd_refuses_an_unfinished_solve(monkeypatch):
     rng = np.random.default_rng(4)
     a, b = rng.normal(size=(300, 3)), rng.normal(size=(300, 3)) + 1.0
     monkeypatch.setattr(surface, "_EMD_MAX_ITER", 10)
-    with pytest.raises(RuntimeError, match="stopped early"):
+    with pytest.raises(RuntimeError, match="ended without an optimum on 300 points"):
         earth_movers_distance(a, b, n=300)
 
 
@@ -120,3 +124,25 @@ def test_visible_points_are_deterministic_and_seeded():
 def test_visible_points_of_nothing_raise():
     with pytest.raises(ValueError, match="no ray hit"):
         visible_surface_points(np.zeros((3, 3)), np.array([[0, 1, 2]]), n_points=10)
+
+
+def test_the_transport_solver_leaves_optional_backends_alone():
+    # A fresh interpreter where "torch" is importable (a stub): POT, imported through
+    # transport_solver, must not take it up as a backend, and the environment must be
+    # left as it was.
+    code = (
+        "import os, sys, types\n"
+        "sys.modules['torch'] = torch = types.ModuleType('torch')\n"
+        "torch.Tensor = type('Tensor', (), {})\n"
+        "from lightsq.metrics.surface import transport_solver\n"
+        "assert 'ot' not in sys.modules\n"
+        "emd2 = transport_solver()\n"
+        "assert sys.modules['ot.backend'].torch is False\n"
+        "assert not [k for k in os.environ if k.startswith('POT_BACKEND')]\n"
+        "import numpy as np\n"
+        "print(emd2(np.full(2, 0.5), np.full(2, 0.5), np.array([[0.0, 1.0], [1.0, 0.0]])))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("POT_BACKEND")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout) == 0.0

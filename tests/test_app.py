@@ -1,0 +1,24 @@
+"""run_job: what its clock counts."""
+
+import time
+
+from lightsq import app
+from lightsq.api import load_config
+
+
+def test_wall_seconds_leave_out_building_the_stage_graph(monkeypatch):
+    # Building the graph imports the stage modules on first use in a process, which later
+    # jobs do not pay; the job's clock starts after it.
+    real = app.build_pipeline
+
+    def slow(cfg):
+        time.sleep(0.5)
+        return real(cfg)
+
+    monkeypatch.setattr(app, "build_pipeline", slow)
+    cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=32"])
+    started = time.perf_counter()
+    job = app.run_job(cfg, None)
+    total = time.perf_counter() - started
+    assert 0 < job.metrics["wall_seconds"] <= total - 0.5
+    assert job.metrics["wall_seconds"] >= sum(job.metrics["seconds"].values())
