@@ -45,8 +45,8 @@ _POT_BACKENDS_OFF = ("POT_BACKEND_DISABLE_PYTORCH", "POT_BACKEND_DISABLE_JAX",
 def transport_solver():
     """POT's exact EMD solver (``ot.emd2``), imported on first use.
 
-    Importing POT costs ~0.3 s, which only a process that scores primitives pays; the
-    evaluate stage asks for it when built, before any job's clock starts. Unless POT is
+    Importing POT costs ~0.3 s, which only a process that evaluates pays: the evaluate
+    stage asks for it when built, before any job's clock starts. Unless POT is
     imported already, its optional backends are turned off for the import, which spares
     a process loading PyTorch or JAX (seconds and hundreds of MB) where they are
     installed; code that later uses POT with those arrays in the same process must then
