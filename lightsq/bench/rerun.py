@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
+from contextlib import nullcontext
 from pathlib import Path
 
 from ..api import load_config
@@ -54,14 +55,13 @@ def report(rows: list[dict]) -> str:
     """A Markdown table of the rows, then the median and total shares."""
     lines = ["| mesh | full s | rerun s | by wall | by stages | N | rerun computed |",
              "|---|---|---|---|---|---|---|"]
-    for r in rows:
+    by_wall, by_stages = zip(*map(shares, rows))
+    for r, wall, stages in zip(rows, by_wall, by_stages):
         full, rerun = r["full"], r["rerun"]
-        wall, stages = shares(r)
         computed = [s for s in rerun["seconds"] if s not in rerun["cache_hits"]]
         lines.append(f"| {Path(r['mesh']).name} | {full['wall_seconds']:.2f} | "
                      f"{rerun['wall_seconds']:.2f} | {100 * wall:.1f} % | {100 * stages:.1f} % | "
                      f"{full['N']} → {rerun['N']} | {', '.join(computed)} |")
-    by_wall, by_stages = zip(*map(shares, rows))
     total = [sum(r[k]["wall_seconds"] for r in rows) for k in ("rerun", "full")]
     total_stages = [sum(sum(r[k]["seconds"].values()) for r in rows) for k in ("rerun", "full")]
     lines += ["", (f"median share: {100 * statistics.median(by_wall):.2f} % by wall, "
@@ -81,17 +81,19 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.cache is not None and args.cache.is_dir() and any(args.cache.iterdir()):
         ap.error(f"--cache {args.cache}: the folder is not empty")
-    with tempfile.TemporaryDirectory(prefix="lightsq-rerun-") as tmp:
-        cache = args.cache or Path(tmp)
-        rows = []
+    folder = (nullcontext(args.cache) if args.cache is not None
+              else tempfile.TemporaryDirectory(prefix="lightsq-rerun-"))
+    rows = []
+    with folder as cache:
         for m in args.meshes:
             try:
-                rows.append(measure(m, cache, args.change, args.override))
+                row = measure(m, Path(cache), args.change, args.override)
             except ValueError as err:
                 ap.exit(1, f"lightsq.bench.rerun: {err}\n")
-            wall, stages = shares(rows[-1])
-            print(f"{m}: full {rows[-1]['full']['wall_seconds']:.2f} s, rerun "
-                  f"{rows[-1]['rerun']['wall_seconds']:.2f} s ({100 * wall:.1f} % by wall, "
+            rows.append(row)
+            wall, stages = shares(row)
+            print(f"{m}: full {row['full']['wall_seconds']:.2f} s, rerun "
+                  f"{row['rerun']['wall_seconds']:.2f} s ({100 * wall:.1f} % by wall, "
                   f"{100 * stages:.1f} % by stage times)", flush=True)
     print("\n" + report(rows))
     return 0

@@ -24,9 +24,7 @@ def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file,
     path = shape_file(name, resolution=96 if resolution == 100 else 64)
     results = {}
     for pipeline in ("lightsq", "carve"):
-        cfg = load_config(pipeline, [f"input={path}", f"cache.dir={tmp_path / 'cache'}",
-                                     f"stage.voxelize.resolution={resolution}"])
-        job = run_job(cfg, None)
+        job = _job(path, pipeline, tmp_path / "cache", f"stage.voxelize.resolution={resolution}")
         results[pipeline] = structure_scores(job.abstraction.primitives, shapes.SHAPES[name](),
                                              job.abstraction.frame, Grid(resolution))
         assert job.metrics["iou"] > 0.85
