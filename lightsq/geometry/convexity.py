@@ -57,6 +57,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
+from . import hullkernels
+
 _K_RV = 0.3           # CoACD's weight of the volume term
 _CUT_BAND = 2         # voxels next to a cut face that the surface term does not measure
 _EPS = 1e-9
@@ -192,26 +194,8 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
         return None
     eq = np.unique(np.round(hull.equations, 9), axis=0)       # coplanar triangles share a plane
     X, Y, Z = mask.shape
-    tol = 1e-6
-    lo = np.zeros((X, Y))
-    hi = np.full((X, Y), Z - 1.0)
-    xs, ys = np.arange(X, dtype=np.float64), np.arange(Y, dtype=np.float64)
     # facet a x + b y + c z + d <= 0:  z <= or >= (-d - a x - b y) / c  (sign of c)
-    for e, bound, upper in ((eq[eq[:, 2] > _EPS], hi, True), (eq[eq[:, 2] < -_EPS], lo, False)):
-        if len(e):
-            zx = -(e[:, 0] / e[:, 2]) * xs[:, None]                    # (X, F)
-            zy = -(e[:, 1] / e[:, 2]) * ys[:, None]                    # (Y, F)
-            zf = zx[:, None, :] + zy[None, :, :] - (e[:, 3] - tol) / e[:, 2]
-            if upper:
-                np.minimum(bound, zf.min(axis=2), out=bound)
-            else:
-                np.maximum(bound, zf.max(axis=2), out=bound)
-    e = eq[np.abs(eq[:, 2]) <= _EPS]
-    if len(e):                                                         # vertical facets
-        val = e[:, 0] * xs[:, None, None] + e[:, 1] * ys[None, :, None] + e[:, 3]
-        hi[np.any(val > tol, axis=2)] = -1.0
-    lo = np.ceil(lo - 1e-7).astype(np.int64)
-    hi = np.floor(hi + 1e-7).astype(np.int64)
+    lo, hi = hullkernels.column_bounds(np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
     zz = np.arange(Z)
     return (zz >= lo[..., None]) & (zz <= hi[..., None])
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import sqkernels
 from . import superquadric as sq
 from .grid import Grid
 
@@ -55,6 +56,11 @@ class SQState:
 
     def params(self):
         return self.eps, np.exp(self.log_a), self.R, self.t
+
+    def kernel_args(self):
+        """``(e1, e2, log_a, R, t)`` as the compiled kernels take them."""
+        return (float(self.eps[0]), float(self.eps[1]), np.ascontiguousarray(self.log_a, float),
+                np.ascontiguousarray(self.R, float), np.ascontiguousarray(self.t, float))
 
     def copy(self) -> "SQState":
         return SQState(self.eps.copy(), self.log_a.copy(), self.R.copy(), self.t.copy())
@@ -168,6 +174,18 @@ class Field:
         vals = self.sdf[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].reshape(-1).astype(np.float64)
         return pts, vals, (lo, hi)
 
+    def shell(self, state: "SQState", width: float, pad: float):
+        """The voxels of the primitive's bounding box grown by ``pad`` whose radial SDF
+        is below ``width`` in magnitude: centres ``(m, 3)``, ``phi`` and SDF values.
+
+        One compiled pass over the box (:func:`lightsq.geometry.sqkernels.shell`),
+        instead of gathering every centre and evaluating it.
+        """
+        lo, hi = self.grid.index_box(*box_of(state, pad))
+        return sqkernels.shell(self.sdf, np.array(lo, dtype=np.int64),
+                               np.array(hi, dtype=np.int64), self.grid.voxel,
+                               *state.kernel_args(), float(width))
+
 
 def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
     """Fit one superquadric to ``field`` from ``init`` (EM + LM, annealed truncation).
@@ -189,15 +207,10 @@ def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
         # Geometric anneal of the fit truncation, reaching tau_end at 2/3 of the iterations.
         frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
-        pts, vals, _ = field.box(*box_of(state, cfg.band * tau + V))
+        pts, phi, vals = field.shell(state, cfg.band * tau, cfg.band * tau + V)
         if len(pts) < 11:
             break
-        phi = sq.radial_sdf(pts, *state.params())
-        shell = np.abs(phi) < cfg.band * tau
-        if np.count_nonzero(shell) < 11:
-            break
-        pts, phi = pts[shell], phi[shell]
-        target = np.clip(vals[shell], -tau, tau)
+        target = np.clip(vals, -tau, tau)
         res = np.clip(phi, -tau, tau) - target
         if sigma2 is None:
             sigma2 = max(float(np.mean(res * res)), tau * tau)
@@ -220,14 +233,9 @@ def _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log, tries: int =
     """
     res = np.clip(phi, -tau, tau) - target
     cost0 = float(np.sum(lam * res * res))
-    band = np.abs(phi) < tau
-    if np.count_nonzero(band) < 11:
+    H, g, rows = sqkernels.normal_equations(pts, *state.kernel_args(), phi, res, lam, tau)
+    if rows < 11:
         return state, mu, phi, False
-    _, J = sq.radial_sdf_jacobian(pts[band], *state.params())
-    lw = lam[band]
-    JW = J * lw[:, None]
-    H = JW.T @ J
-    g = JW.T @ res[band]
     diag = np.diag(H).copy()
     diag[diag <= 0] = 1e-12
     for _ in range(tries):
@@ -237,9 +245,8 @@ def _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log, tries: int =
             mu *= 10.0
             continue
         cand = state.stepped(d, lo_log, hi_log)
-        phi1 = sq.radial_sdf(pts, *cand.params())
-        res1 = np.clip(phi1, -tau, tau) - target
-        if float(np.sum(lam * res1 * res1)) < cost0:
+        phi1, cost1 = sqkernels.clamped_cost(pts, *cand.kernel_args(), target, lam, tau)
+        if cost1 < cost0:
             return cand, max(mu / 3.0, 1e-6), phi1, True
         mu *= 4.0
     return state, mu, phi, False

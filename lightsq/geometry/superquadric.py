@@ -28,6 +28,8 @@ import functools
 import numpy as np
 from scipy.special import betaln
 
+from . import sqkernels
+
 #: Shape exponents are kept in this range; outside it the powers over/underflow and
 #: the fit becomes ill-conditioned (Marching-Primitives' bounds [0, 2] blow up).
 EPS_MIN, EPS_MAX = 0.1, 1.9
@@ -76,18 +78,31 @@ def radial_sdf_local(p_local: np.ndarray, shape, scale) -> np.ndarray:
     return norm - r
 
 
+def _args(points, shape, scale, rotation, translation):
+    """The compiled kernels' arguments: contiguous float64 arrays, log scales."""
+    return (np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3),
+            float(shape[0]), float(shape[1]),
+            np.log(np.asarray(scale, dtype=np.float64)),
+            np.ascontiguousarray(rotation, dtype=np.float64),
+            np.ascontiguousarray(translation, dtype=np.float64))
+
+
 def radial_sdf(points: np.ndarray, shape, scale, rotation, translation) -> np.ndarray:
     """Radial SDF (Eq. 4) of world points ``(n, 3)``; negative inside.
+
+    Compiled (:mod:`lightsq.geometry.sqkernels`); :func:`radial_sdf_numpy` is the
+    array formulation it follows.
 
     Returns
     -------
     phi : (n,) float64
     """
-    return radial_sdf_local(to_local(points, rotation, translation), shape, scale)
+    return sqkernels.radial_sdf(*_args(points, shape, scale, rotation, translation))
 
 
 def radial_sdf_jacobian(points: np.ndarray, shape, scale, rotation, translation):
-    """Radial SDF and its analytic Jacobian.
+    """Radial SDF and its analytic Jacobian (compiled; reference
+    :func:`radial_sdf_jacobian_numpy`).
 
     The Jacobian columns follow :data:`JAC_PARAMS`: the two shape exponents, the log
     scales, a rotation increment ``w`` applied on the right (``R' = R expm([w]x)``) and the
@@ -98,6 +113,21 @@ def radial_sdf_jacobian(points: np.ndarray, shape, scale, rotation, translation)
     phi : (n,) float64
     jac : (n, 11) float64
     """
+    return sqkernels.radial_sdf_jacobian(*_args(points, shape, scale, rotation, translation))
+
+
+def inside(points: np.ndarray, shape, scale, rotation, translation) -> np.ndarray:
+    """Boolean ``(n,)``: ``f(R^T (x - t)) <= 1``."""
+    return sqkernels.log_implicit(*_args(points, shape, scale, rotation, translation)) <= 0.0
+
+
+def radial_sdf_numpy(points: np.ndarray, shape, scale, rotation, translation) -> np.ndarray:
+    """Array reference of :func:`radial_sdf`."""
+    return radial_sdf_local(to_local(points, rotation, translation), shape, scale)
+
+
+def radial_sdf_jacobian_numpy(points: np.ndarray, shape, scale, rotation, translation):
+    """Array reference of :func:`radial_sdf_jacobian` (the derivation in its notation)."""
     p = to_local(points, rotation, translation)
     e1, e2, la, A, B, C, Q, T, L, norm = _log_terms(p, shape, scale)
     lnorm = np.log(norm)
@@ -131,11 +161,6 @@ def radial_sdf_jacobian(points: np.ndarray, shape, scale, rotation, translation)
     jac[:, 5:8] = np.cross(gp, p)
     jac[:, 8:11] = -gp @ np.asarray(rotation, dtype=np.float64).T
     return phi, jac
-
-
-def inside(points: np.ndarray, shape, scale, rotation, translation) -> np.ndarray:
-    """Boolean ``(n,)``: ``f(R^T (x - t)) <= 1``."""
-    return log_implicit(to_local(points, rotation, translation), shape, scale) <= 0.0
 
 
 def volume(shape, scale) -> float:

@@ -255,7 +255,7 @@ def topology_warnings(n_vertices: int, faces: np.ndarray) -> list[str]:
     out = []
     n_boundary = int((uses == 1).sum())
     if n_boundary:
-        out.append(f"mesh is open ({n_boundary} boundary edges): inside/outside is decided by ray voting")
+        out.append(f"mesh is open ({n_boundary} boundary edges): inside/outside by generalized winding number, which bridges holes (stage.voxelize.sign)")
     n_nonmanifold = int((uses > 2).sum())
     if n_nonmanifold:
         out.append(f"mesh has {n_nonmanifold} non-manifold edges (shared by more than two faces)")

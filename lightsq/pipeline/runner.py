@@ -32,13 +32,16 @@ class StageError(RuntimeError):
 
 @dataclass(frozen=True)
 class NodeRecord:
-    """What happened to one node: ``seconds`` is this run's wall time (loading, if cached)."""
+    """What happened to one node: ``seconds`` is this run's wall time (loading, if cached),
+    ``cpu_seconds`` the CPU time of the process meanwhile (all its threads), which other
+    work on the machine does not inflate."""
 
     name: str
     implementation: str
     key: str
     cached: bool
     seconds: float
+    cpu_seconds: float = 0.0
 
 
 @dataclass
@@ -169,27 +172,28 @@ def _run_node(
     key = Cache.cache_key(node.name, impl, stage.version, params, input_keys)
 
     if cache is not None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         entry = cache.load(node.name, key)
         if entry is not None:
             hit, meta = entry
             problem = _check_outputs(node, hit) or _missing_hashes(node, meta)
             if problem is None:
-                record = NodeRecord(node.name, impl, key, True, time.perf_counter() - t0)
+                record = NodeRecord(node.name, impl, key, True, time.perf_counter() - t0,
+                                    time.process_time() - c0)
                 log.info("%s: cached (key %s…)", node.name, key[:12])
                 return hit, {p: meta["outputs"][p]["hash"] for p in hit}, record
             log.warning("%s: cached entry %s… does not fit the stage (%s); recomputing", node.name, key[:12], problem)
             cache.discard(node.name, key)      # else the recomputed entry could not replace it
 
     kwargs = {port: artifacts[a] for port, a in node.inputs.items()}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         outputs = stage(**kwargs)
     except passthrough:
         raise
     except Exception as exc:
         raise StageError(node.name, impl, f"{type(exc).__name__}: {exc}") from exc
-    seconds = time.perf_counter() - t0
+    seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
 
     problem = _check_outputs(node, outputs)
     if problem is not None:
@@ -219,7 +223,7 @@ def _run_node(
         except OSError as exc:
             log.warning("%s: could not write cache entry %s… (%s); continuing", node.name, key[:12], exc)
 
-    return outputs, hashes, NodeRecord(node.name, impl, key, False, seconds)
+    return outputs, hashes, NodeRecord(node.name, impl, key, False, seconds, cpu_seconds)
 
 
 def _missing_hashes(node: Node, meta: dict) -> str | None:

@@ -39,7 +39,7 @@ class GridSplit(FitParams, Stage):
 
     inputs = (keys.PRUNED_PRIMITIVES, keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 6  # 6: the refit candidate; auto targets by mean surface error
+    version = 7  # 7: winding-number sign of the region's samples
 
     w: float = 0.1  # Eq. (5) prior for the finer fits (see conf/stage/multiscale)
     targets: object = field(default_factory=list)
@@ -50,6 +50,7 @@ class GridSplit(FitParams, Stage):
     max_resolution: int = 128
     splits: object = (2, 1, "refit", "stack")
     split_min_ratio: float = 0.5
+    sign: str = "auto"
     sign_rays: int = 3
     min_component_voxels: int = 8
     min_radius: float = 0.5
@@ -87,7 +88,8 @@ class GridSplit(FitParams, Stage):
         if not chosen:
             return prims, []
         options = self.split_options()  # checked before the mesh SDF is built
-        sdf_at = MeshSDF(frame.to_normalized(mesh.vertices), mesh.faces, self.sign_rays)
+        sdf_at = MeshSDF(frame.to_normalized(mesh.vertices), mesh.faces, self.sign,
+                         self.sign_rays)
         cfg = self.fill_config()
         out, report = [], []
         with threadpool_limits(1):

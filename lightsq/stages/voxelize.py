@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
-
 
 from ..geometry import meshsdf
 from ..geometry.carve import truncate
@@ -12,21 +12,27 @@ from ..pipeline import Stage
 from ..primitives import Frame
 from . import keys
 
+log = logging.getLogger("lightsq")
+
 
 @dataclass(frozen=True)
 class Voxelize(Stage):
     """Normalize the mesh into [-1, 1]^3 and sample its SDF at ``resolution^3`` voxels.
 
     The mesh is centred on its bounding box and scaled so that its longest half-extent is
-    ``1 - margin`` voxels; the TSDF truncation is ``tau = V`` (Eq. 2).
+    ``1 - margin`` voxels; the TSDF truncation is ``tau = V`` (Eq. 2). Distances are
+    exact within ``band`` voxels of the surface and inside it, and inside/outside comes
+    from ``sign`` (:mod:`lightsq.geometry.meshsdf`).
     """
 
     inputs = (keys.MESH,)
     outputs = (keys.FRAME, keys.GRID, keys.SDF, keys.TSDF)
-    version = 1
+    version = 2  # 2: exact distances in the band and inside; winding-number sign
 
     resolution: int = 100
     margin: float = 2.0
+    sign: str = "auto"
+    band: int = 4
     sign_rays: int = 3
     seed: int = 0
 
@@ -34,6 +40,15 @@ class Voxelize(Stage):
         grid = Grid(int(self.resolution))
         center, scale = meshsdf.normalization(mesh.vertices, grid, self.margin)
         normalized = (mesh.vertices - center) / scale
-        sdf = meshsdf.signed_distance(normalized, mesh.faces, grid, self.sign_rays, self.seed)
+        sdf, used = meshsdf.signed_distance(normalized, mesh.faces, grid, self.sign, self.band,
+                                            self.sign_rays, self.seed)
+        if self.sign == "auto" and used == "rays":
+            log.warning("voxelize: winding numbers are ambiguous (faces cannot be oriented "
+                        "coherently): inside/outside by ray-parity vote")
+        else:
+            log.info("voxelize: inside/outside by %s", _SIGN_NAMES[used])
         frame = Frame(tuple(float(c) for c in center), float(scale))
         return {"frame": frame, "grid": grid, "sdf": sdf, "tsdf": truncate(sdf, grid.voxel)}
+
+
+_SIGN_NAMES = {"winding": "generalized winding number", "rays": "ray-parity vote"}

@@ -150,7 +150,7 @@ def test_open_mesh_and_components_are_warned(tmp_path):
     keep = ~(normals[:, 2] > 0)
     mesh, notes = load_mesh(_write_obj(tmp_path / "open.obj", v, f[keep]))
     assert len(mesh.faces) == 10
-    assert any(n.startswith("mesh is open (4 boundary edges)") and "ray voting" in n for n in notes), notes
+    assert any(n.startswith("mesh is open (4 boundary edges)") and "winding number" in n for n in notes), notes
 
     other = v + [5.0, 0.0, 0.0]
     mesh, notes = load_mesh(_write_obj(tmp_path / "two.obj", np.vstack([v, other]), np.vstack([f, f + 8])))

@@ -10,6 +10,7 @@ splits: [2, 1, refit, stack]  # candidates, best local IoU wins: partitions per 
                    # (1: one partition fitted afresh), refit (the primitive refitted from
                    # its own state), stack (the primitive kept, its residual filled) ...
 split_min_ratio: 0.5  # ... along axes at least this share of the longest (0: all axes)
+sign: auto         # inside/outside of the region's samples, as stage.voxelize.sign
 sign_rays: 3
 # The region's fill keeps smaller pieces than the main fill: that detail is the point.
 min_component_voxels: 8   # in main-grid voxels (x voxel_factor^3 on the finer grid)

@@ -1,0 +1,189 @@
+"""Compiled kernels of the superquadric's radial SDF (Eq. 4), its Jacobian and the fit's
+shell gather.
+
+They compute, point by point, exactly what the numpy reference in
+:mod:`lightsq.geometry.superquadric` computes array by array (the same log-space
+formulation; the tests compare the two): the fitting loop evaluates the radial SDF on
+~10^7 points per mesh, where numpy's temporaries cost ~170 ns a point and a fused loop
+~30 ns. Compiled once per machine and cached next to this module (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_TINY = 1e-12
+
+
+@njit(cache=True, inline="always")
+def _logaddexp(x, y):
+    m = max(x, y)
+    return m + math.log1p(math.exp(-abs(x - y)))
+
+
+@njit(cache=True, inline="always")
+def _local(x, y, z, R, t):
+    dx, dy, dz = x - t[0], y - t[1], z - t[2]
+    return (dx * R[0, 0] + dy * R[1, 0] + dz * R[2, 0],
+            dx * R[0, 1] + dy * R[1, 1] + dz * R[2, 1],
+            dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2])
+
+
+@njit(cache=True, inline="always")
+def _terms(px, py, pz, e1, e2, lax, lay, laz):
+    """``(ln|p|, A, B, C, Q, T, L, |p|)`` of the reference's ``_log_terms``."""
+    ax_, ay_, az_ = max(abs(px), _TINY), max(abs(py), _TINY), max(abs(pz), _TINY)
+    l0, l1, l2 = math.log(ax_), math.log(ay_), math.log(az_)
+    A = (2.0 / e2) * (l0 - lax)
+    B = (2.0 / e2) * (l1 - lay)
+    C = (2.0 / e1) * (l2 - laz)
+    Q = _logaddexp(A, B)
+    T = (e2 / e1) * Q
+    L = _logaddexp(T, C)
+    norm = math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
+    return l0, l1, l2, A, B, C, Q, T, L, norm
+
+
+@njit(cache=True)
+def radial_sdf(points, e1, e2, log_a, R, t):
+    """Radial SDF (Eq. 4) of world points ``(n, 3)`` -> ``(n,)`` float64."""
+    n = points.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        px, py, pz = _local(points[i, 0], points[i, 1], points[i, 2], R, t)
+        _, _, _, _, _, _, _, _, L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])
+        out[i] = norm - norm * math.exp(-0.5 * e1 * L)
+    return out
+
+
+@njit(cache=True)
+def log_implicit(points, e1, e2, log_a, R, t):
+    """``ln f`` (Eq. 3) at world points ``(n, 3)`` -> ``(n,)``; ``<= 0`` inside."""
+    n = points.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        px, py, pz = _local(points[i, 0], points[i, 1], points[i, 2], R, t)
+        out[i] = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _jacobian_row(x, y, z, e1, e2, log_a, R, t, row):
+    """Radial SDF at one world point; its Jacobian row written into ``row`` (11,)."""
+    px, py, pz = _local(x, y, z, R, t)
+    l0, l1, l2, A, B, C, Q, T, L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])
+    r = norm * math.exp(-0.5 * e1 * L)
+    sT = math.exp(T - L)
+    sC = math.exp(C - L)
+    qA = math.exp(A - Q)
+    qB = math.exp(B - Q)
+    row[0] = 0.5 * r * (L - sT * T - sC * C)
+    row[1] = 0.5 * r * sT * (Q - qA * A - qB * B)
+    row[2] = -r * sT * qA
+    row[3] = -r * sT * qB
+    row[4] = -r * sC
+    g0 = math.exp(T - L + A - Q - l0)
+    g1 = math.exp(T - L + B - Q - l1)
+    g2 = math.exp(C - L - l2)
+    if px < 0:
+        g0 = -g0
+    if py < 0:
+        g1 = -g1
+    if pz < 0:
+        g2 = -g2
+    # The reference divides by the norm of the clamped-to-TINY coordinates, as here.
+    inv = 1.0 / norm
+    q0 = px * inv - r * (px * inv * inv - g0)
+    q1 = py * inv - r * (py * inv * inv - g1)
+    q2 = pz * inv - r * (pz * inv * inv - g2)
+    row[5] = q1 * pz - q2 * py
+    row[6] = q2 * px - q0 * pz
+    row[7] = q0 * py - q1 * px
+    for k in range(3):
+        row[8 + k] = -(q0 * R[k, 0] + q1 * R[k, 1] + q2 * R[k, 2])
+    return norm - r
+
+
+@njit(cache=True)
+def radial_sdf_jacobian(points, e1, e2, log_a, R, t):
+    """Radial SDF and its ``(n, 11)`` Jacobian, columns as ``superquadric.JAC_PARAMS``."""
+    n = points.shape[0]
+    phi = np.empty(n)
+    jac = np.empty((n, 11))
+    for i in range(n):
+        phi[i] = _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t,
+                               jac[i])
+    return phi, jac
+
+
+@njit(cache=True)
+def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
+    """The voxels of the index box ``[lo, hi)`` with ``|phi| < width``, in one pass.
+
+    Returns their centres ``(m, 3)``, radial SDF ``(m,)`` and target values ``(m,)``
+    (float64), in the box's C order, as the reference's gather-then-filter gives them.
+    """
+    nx, ny, nz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
+    cap = max(nx * ny * nz, 0)
+    pts = np.empty((cap, 3))
+    phi = np.empty(cap)
+    vals = np.empty(cap)
+    m = 0
+    for i in range(lo[0], hi[0]):
+        x = -1.0 + voxel * (i + 0.5)
+        for j in range(lo[1], hi[1]):
+            y = -1.0 + voxel * (j + 0.5)
+            for k in range(lo[2], hi[2]):
+                z = -1.0 + voxel * (k + 0.5)
+                px, py, pz = _local(x, y, z, R, t)
+                L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8:]
+                d = norm - norm * math.exp(-0.5 * e1 * L)
+                if abs(d) < width:
+                    pts[m, 0], pts[m, 1], pts[m, 2] = x, y, z
+                    phi[m] = d
+                    vals[m] = sdf[i, j, k]
+                    m += 1
+    return pts[:m], phi[:m], vals[:m]
+
+
+@njit(cache=True)
+def normal_equations(points, e1, e2, log_a, R, t, phi, res, lam, tau):
+    """Gauss-Newton system of the weighted clamped residual, without the Jacobian matrix.
+
+    Over the points with ``|phi| < tau`` (outside, the clamped model has no gradient),
+    ``H = J^T diag(lam) J`` and ``g = J^T (lam res)``, with ``J`` the rows of
+    :func:`radial_sdf_jacobian`. Returns ``H (11, 11)``, ``g (11,)`` and the row count.
+    """
+    H = np.zeros((11, 11))
+    g = np.zeros(11)
+    rows = 0
+    J = np.empty(11)
+    for i in range(points.shape[0]):
+        if not abs(phi[i]) < tau:
+            continue
+        _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t, J)
+        w = lam[i]
+        for a in range(11):
+            wa = w * J[a]
+            g[a] += wa * res[i]
+            for b in range(a, 11):
+                H[a, b] += wa * J[b]
+        rows += 1
+    for a in range(11):
+        for b in range(a):
+            H[a, b] = H[b, a]
+    return H, g, rows
+
+
+@njit(cache=True)
+def clamped_cost(points, e1, e2, log_a, R, t, target, lam, tau):
+    """``phi`` at the points and ``sum lam (clip(phi, -tau, tau) - target)^2``."""
+    phi = radial_sdf(points, e1, e2, log_a, R, t)
+    cost = 0.0
+    for i in range(phi.shape[0]):
+        r = min(max(phi[i], -tau), tau) - target[i]
+        cost += lam[i] * r * r
+    return phi, cost

@@ -1,0 +1,127 @@
+"""The mesh SDF on the grid: exact in the band and inside, and an inside test that
+survives holes, flipped patches and triangle soups."""
+
+import igl
+import numpy as np
+import open3d as o3d
+import pytest
+
+from lightsq.geometry import meshsdf
+from lightsq.geometry.grid import Grid
+
+GRID = Grid(40)
+R = 0.6
+
+
+def _sphere(resolution=30):
+    m = o3d.geometry.TriangleMesh.create_sphere(radius=R, resolution=resolution)
+    return np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64)
+
+
+def _box(half=(0.6, 0.4, 0.5), subdivisions=0):
+    m = o3d.geometry.TriangleMesh.create_box(*(2 * np.asarray(half)))
+    if subdivisions:
+        m = m.subdivide_midpoint(subdivisions)
+    v = np.asarray(m.vertices, float) - np.asarray(half)
+    return v, np.asarray(m.triangles, np.int64)
+
+
+def _fine_box():
+    return _box(subdivisions=4)
+
+
+def _brute(v, f, grid):
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(v.astype(np.float32), f.astype(np.uint32))
+    return scene.compute_distance(o3d.core.Tensor(grid.centers().astype(np.float32))).numpy().reshape(grid.shape)
+
+
+def test_sphere_distances_exact_in_band_and_inside():
+    v, f = _sphere()
+    sdf, used = meshsdf.signed_distance(v, f, GRID, band=3)
+    assert used == "winding"
+    exact = _brute(v, f, GRID)
+    near_or_in = (exact < 3 * GRID.voxel) | (sdf < 0)
+    np.testing.assert_allclose(np.abs(sdf[near_or_in]), exact[near_or_in], atol=1e-5)
+    far = ~near_or_in
+    assert far.any()
+    # Beyond the band, the distance to a real surface point: never below the true one.
+    assert np.all(sdf[far] >= exact[far] - 1e-5)
+    assert np.all(sdf[far] <= exact[far] + 2 * GRID.voxel)
+    # and the sign is right everywhere (the sphere is closed).
+    radius = np.linalg.norm(GRID.centers(), axis=1).reshape(GRID.shape)
+    clear = np.abs(radius - R) > 0.02
+    np.testing.assert_array_equal((sdf < 0)[clear], (radius < R)[clear])
+
+
+def test_band_covers_every_voxel_within_its_width():
+    v, f = _box()
+    width = 2
+    band = meshsdf.surface_band(v, f, GRID, width)
+    exact = _brute(v, f, GRID)
+    assert band[exact <= width * GRID.voxel].all()
+    assert not band.all()
+
+
+def test_split_long_edges_keeps_the_winding_number():
+    v, f = _box()
+    v2, f2 = meshsdf.split_long_edges(v, f, 0.1)
+    tri = v2[f2]
+    assert np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max() <= 0.1
+    pts = np.random.default_rng(0).uniform(-0.8, 0.8, (300, 3))
+    exact = igl.winding_number(v, f, pts)            # direct sum over the 12 triangles
+    # Splitting changes nothing but the Barnes-Hut approximation's error (~1e-3).
+    np.testing.assert_allclose(meshsdf.winding_number(v2, f2, pts, max_edge=10.0), exact, atol=1e-2)
+    np.testing.assert_allclose(meshsdf.winding_number(v, f, pts), exact, atol=1e-2)
+
+
+def _patches_removed(v, f, n_patches, share, seed=0):
+    """Faces minus ``n_patches`` round patches of about ``share`` of them in all."""
+    rng = np.random.default_rng(seed)
+    centroids = v[f].mean(axis=1)
+    keep = np.ones(len(f), bool)
+    per = int(share * len(f) / n_patches)
+    for c in centroids[rng.choice(len(f), n_patches, replace=False)]:
+        keep[np.argsort(np.linalg.norm(centroids - c, axis=1))[:per]] = False
+    return f[keep]
+
+
+@pytest.mark.parametrize("mesh", [_sphere, _fine_box])
+def test_winding_sign_survives_holes(mesh):
+    v, f = mesh()
+    closed, _ = meshsdf.signed_distance(v, f, GRID)
+    holed_faces = _patches_removed(v, f, 4, 0.05)
+    holed, used = meshsdf.signed_distance(v, holed_faces, GRID, sign="auto")
+    assert used == "winding"
+    wrong = np.count_nonzero((closed < 0) != (holed < 0))
+    assert wrong <= 0.01 * np.count_nonzero(closed < 0)
+    # The ray vote it replaced does no better.
+    rays, _ = meshsdf.signed_distance(v, holed_faces, GRID, sign="rays")
+    assert np.count_nonzero((closed < 0) != (rays < 0)) >= wrong
+
+
+def test_flipped_patches_are_reoriented():
+    v, f = _sphere()
+    flipped = f.copy()
+    top = v[f].mean(axis=1)[:, 2] > 0.2
+    flipped[top] = flipped[top][:, ::-1]
+    sdf, used = meshsdf.signed_distance(v, flipped, GRID)
+    ref, _ = meshsdf.signed_distance(v, f, GRID)
+    assert used == "winding"
+    np.testing.assert_array_equal(sdf < 0, ref < 0)
+
+
+def test_unorientable_soup_falls_back_to_rays():
+    v, f = _box()
+    # Every triangle on its own vertices, each with a random orientation: no patch can
+    # be oriented, and the winding numbers cancel.
+    soup_v = v[f].reshape(-1, 3)
+    soup_f = np.arange(len(soup_v)).reshape(-1, 3)
+    flip = np.random.default_rng(2).random(len(soup_f)) < 0.5
+    soup_f[flip] = soup_f[flip][:, ::-1]
+    sdf, used = meshsdf.signed_distance(soup_v, soup_f, GRID, sign="auto")
+    assert used == "rays"
+    ref, _ = meshsdf.signed_distance(v, f, GRID)
+    assert np.count_nonzero((sdf < 0) != (ref < 0)) <= 0.01 * np.count_nonzero(ref < 0)
+    with pytest.raises(ValueError, match="sign"):
+        meshsdf.MeshSDF(v, f, sign="parity")

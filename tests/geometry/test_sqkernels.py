@@ -1,0 +1,77 @@
+"""The compiled superquadric kernels against the numpy reference formulation."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from lightsq.geometry import sqkernels
+from lightsq.geometry import superquadric as sq
+from lightsq.geometry.fit import Field, SQState
+from lightsq.geometry.grid import Grid
+
+
+def _cases(n=12):
+    rng = np.random.default_rng(3)
+    for k in range(n):
+        shape = rng.uniform(sq.EPS_MIN, sq.EPS_MAX, 2)
+        scale = rng.uniform(0.05, 0.6, 3)
+        R = Rotation.random(random_state=k).as_matrix()
+        t = rng.uniform(-0.3, 0.3, 3)
+        pts = rng.uniform(-1, 1, (500, 3))
+        pts[:3] = t                                   # the centre: 0 * inf in the naive form
+        pts[3:6] = t + R[:, 0] * 1e-14                # next to it, on an axis
+        yield shape, scale, R, t, pts
+
+
+@pytest.mark.parametrize("case", list(_cases()), ids=lambda c: f"e{c[0][0]:.2f}")
+def test_kernels_match_reference(case):
+    shape, scale, R, t, pts = case
+    np.testing.assert_allclose(sq.radial_sdf(pts, shape, scale, R, t),
+                               sq.radial_sdf_numpy(pts, shape, scale, R, t), rtol=1e-12, atol=1e-14)
+    phi1, J1 = sq.radial_sdf_jacobian(pts, shape, scale, R, t)
+    phi0, J0 = sq.radial_sdf_jacobian_numpy(pts, shape, scale, R, t)
+    np.testing.assert_allclose(phi1, phi0, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(J1, J0, rtol=1e-10, atol=1e-12)
+    assert np.isfinite(J1).all()
+    np.testing.assert_array_equal(sq.inside(pts, shape, scale, R, t),
+                                  sq.log_implicit(sq.to_local(pts, R, t), shape, scale) <= 0)
+
+
+def test_normal_equations_and_cost_match_the_jacobian():
+    shape, scale, R, t, pts = next(_cases())
+    state = SQState(shape.copy(), np.log(scale), R, t)
+    rng = np.random.default_rng(0)
+    tau = 0.3
+    phi = sq.radial_sdf(pts, shape, scale, R, t)
+    target = rng.uniform(-tau, tau, len(pts))
+    lam = rng.uniform(0.01, 1.0, len(pts))
+    res = np.clip(phi, -tau, tau) - target
+    H, g, rows = sqkernels.normal_equations(pts, *state.kernel_args(), phi, res, lam, tau)
+    band = np.abs(phi) < tau
+    assert rows == band.sum() > 11
+    J = sq.radial_sdf_jacobian_numpy(pts[band], shape, scale, R, t)[1]
+    np.testing.assert_allclose(H, (J * lam[band, None]).T @ J, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(g, (J * lam[band, None]).T @ res[band], rtol=1e-9, atol=1e-12)
+    phi2, cost = sqkernels.clamped_cost(pts, *state.kernel_args(), target, lam, tau)
+    np.testing.assert_allclose(phi2, phi, rtol=1e-13)
+    assert cost == pytest.approx(float(np.sum(lam * res * res)), rel=1e-12)
+
+
+def test_shell_is_the_filtered_box():
+    grid = Grid(40)
+    rng = np.random.default_rng(1)
+    sdf = rng.normal(size=grid.shape).astype(np.float32)
+    state = SQState(np.array([0.7, 1.3]), np.log([0.3, 0.2, 0.4]),
+                    Rotation.from_euler("xyz", [20, 30, 40], degrees=True).as_matrix(),
+                    np.array([0.1, -0.05, 0.2]))
+    field = Field(sdf, grid)
+    width, pad = 0.1, 0.15
+    pts, phi, vals = field.shell(state, width, pad)
+    from lightsq.geometry.fit import box_of
+    ref_pts, ref_vals, _ = field.box(*box_of(state, pad))
+    ref_phi = sq.radial_sdf_numpy(ref_pts, *state.params())
+    keep = np.abs(ref_phi) < width
+    assert 0 < keep.sum() < len(keep)
+    np.testing.assert_array_equal(pts, ref_pts[keep])
+    np.testing.assert_array_equal(vals, ref_vals[keep])
+    np.testing.assert_allclose(phi, ref_phi[keep], rtol=1e-12, atol=1e-14)
