@@ -4,58 +4,114 @@
 
 With no arguments it abstracts the sample mesh shipped inside the package. Hydra stays at
 this edge; the job itself is :func:`lightsq.app.run_job`.
+
+The run folder is decided before Hydra starts: :func:`main` composes the configuration
+exactly as Hydra will, resolves ``hydra.run.dir`` from it, refuses a folder that is in
+use, and points Hydra at a scratch folder of its own beside it, which the job publishes
+by a rename when it succeeds and removes when it fails (see :mod:`lightsq.runfolder`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-import shutil
 import sys
 from pathlib import Path
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-from .app import run_job, summary
-from .errors import LightSQError
+from . import runfolder
+from .errors import ConfigError, LightSQError, OutputError
 
 log = logging.getLogger("lightsq")
 _CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
+
 @hydra.main(config_path=_CONF, config_name="config", version_base=None)
 def _app(cfg: DictConfig) -> None:
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    from .app import run_job, summary  # here, so a refused run never pays its imports
+
+    folder = Path(HydraConfig.get().runtime.output_dir)
+    target = runfolder.target_of(folder)  # None where Hydra made the folder (--multirun)
     try:
-        job = run_job(cfg, run_dir)
+        job = run_job(cfg, folder)
+        if target is not None:
+            runfolder.publish(folder, target)
+            job = dataclasses.replace(job, run_dir=target)
+    except OSError as err:
+        _fail(OutputError(target or folder, f"cannot write the run's files: {err.strerror or err}"),
+              folder)
     except LightSQError as err:
-        print(f"lightsq: error: {err}", file=sys.stderr)
-        # main() made sure the folder is new: it holds only Hydra's records of this run.
-        logging.shutdown()
-        shutil.rmtree(run_dir, ignore_errors=True)
-        raise SystemExit(1)
+        _fail(err, folder)
     print(summary(job))
 
 
-def _explicit_run_dir(argv) -> Path | None:
-    for arg in argv:
-        if arg.startswith("hydra.run.dir="):
-            return Path(arg.split("=", 1)[1]).expanduser()
-    return None
+def _fail(err: LightSQError, folder: Path) -> None:
+    print(f"lightsq: error: {err}", file=sys.stderr)
+    logging.shutdown()  # Hydra's log file in the folder is closed before it goes
+    runfolder.discard(folder)
+    raise SystemExit(1)
+
+
+def resolved_config(overrides: list[str]) -> DictConfig:
+    """The configuration Hydra composes from ``overrides``, its ``hydra`` node included.
+
+    Raises
+    ------
+    ConfigError
+        An override Hydra refuses (bad syntax, unknown key or group), in one line.
+    """
+    try:
+        with initialize_config_dir(config_dir=_CONF, version_base=None):
+            cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as err:
+        raise ConfigError(_one_line(err)) from None
+    HydraConfig.instance().set_config(cfg)  # for ${hydra:...} in the run dir
+    return cfg
+
+
+def run_dir(cfg: DictConfig) -> Path:
+    """The absolute run folder ``hydra.run.dir`` resolves to (relative to the cwd, as Hydra)."""
+    try:
+        value = OmegaConf.select(cfg, "hydra.run.dir", throw_on_missing=True)
+    except OmegaConfBaseException as err:
+        raise ConfigError(f"hydra.run.dir: cannot be resolved ({_one_line(err)})") from None
+    if value in (None, ""):
+        raise ConfigError("hydra.run.dir: must name a folder")
+    return Path(str(value)).absolute()
+
+
+def _one_line(err: Exception) -> str:
+    return " ".join(line.strip() for line in str(err).splitlines() if line.strip())
 
 
 def main() -> None:
     """Console entry point; ``lightsq view RUN_DIR`` hands off to the viewer."""
-    if len(sys.argv) > 1 and sys.argv[1] == "view":
+    argv = sys.argv[1:]
+    if argv[:1] == ["view"]:
         from .viewer.cli import main as view_main
 
-        raise SystemExit(view_main(sys.argv[2:]))
-    target = _explicit_run_dir(sys.argv[1:])
-    if target is not None and target.exists() and any(target.iterdir()):
-        print(f"lightsq: error: {target}: run folder already exists and is not empty "
-              "(choose another hydra.run.dir; nothing was written)", file=sys.stderr)
-        raise SystemExit(1)
-    _app()
+        raise SystemExit(view_main(argv[1:]))
+    if any(arg.startswith("-") for arg in argv):
+        _app()  # Hydra's own flags (--help, --cfg, --multirun, ...): Hydra decides
+        return
+    try:
+        target = run_dir(resolved_config(argv))
+        runfolder.check(target)
+        folder = runfolder.stage(target)
+    except LightSQError as err:
+        print(f"lightsq: error: {err}", file=sys.stderr)
+        raise SystemExit(1) from None
+    sys.argv = [sys.argv[0], *argv, "++hydra.run.dir=" + runfolder.hydra_quote(str(folder))]
+    try:
+        _app()
+    finally:
+        runfolder.discard(folder)  # still there only if Hydra stopped before the job ended
 
 
 if __name__ == "__main__":

@@ -7,13 +7,22 @@ class LightSQError(Exception):
     """Base class; the CLI prints ``str(err)`` and exits non-zero, without a traceback."""
 
 
-class InputError(LightSQError):
-    """A bad input file: ``InputError(path, problem)`` reads ``"<path>: <problem>"``."""
+class PathError(LightSQError):
+    """A problem with one file or folder: ``PathError(path, problem)`` reads
+    ``"<path>: <problem>"``."""
 
     def __init__(self, path, problem: str):
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+
+class InputError(PathError):
+    """A bad input file."""
+
+
+class OutputError(PathError):
+    """A run folder that cannot be made or written."""
 
 
 class ConfigError(LightSQError):
