@@ -9,7 +9,8 @@ An entry lives at ``root/<node>/<key>/`` and holds
 
 Entries are written into a hidden temporary sibling (``.tmp-...``) and renamed into place,
 so a reader never sees a half-written entry; if two runs race, the first rename wins and
-the other copy is discarded. An entry that cannot be read is logged, moved out of the way
+the other copy is discarded. The temporary name records its writer (see :mod:`scratch`):
+a write to a node's entries first removes the temporaries of writers that were killed. An entry that cannot be read is logged, moved out of the way
 and reported as a miss.
 """
 
@@ -28,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from . import codec
+from . import codec, scratch
 
 log = logging.getLogger("lightsq.pipeline")
 
@@ -169,8 +170,8 @@ class Cache:
         values_text = json.dumps({"format": FORMAT, "outputs": structure}, allow_nan=False)
 
         target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(f".tmp-{key}-{os.getpid()}-{secrets.token_hex(4)}")
-        tmp.mkdir()
+        scratch.sweep(target.parent, ".tmp-")
+        tmp = scratch.create(target.parent, ".tmp-")
         try:
             with open(tmp / "artifacts.npz", "wb") as f:
                 np.savez(f, **arrays)
