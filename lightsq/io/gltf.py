@@ -17,6 +17,14 @@ Reader
 triangle soup with the node transforms applied (``matrix`` or ``T * R * S``, composed
 down the node hierarchy). open3d 0.20 ignores node transforms when it reads glTF, which is
 why the loader does not use it for these files.
+
+The reader works on hostile files in bounded time and memory: accessors must lie inside
+their buffers; the scene walk (:func:`scene_instances`) expands at most
+:data:`MAX_INSTANCES` node instances and :data:`MAX_INSTANCE_DEPTH` levels (a node listing
+the same child twice, 60 levels deep, would otherwise mean 2⁶⁰ instances) and gathers at
+most :data:`MAX_VERTICES` vertices; external
+buffers and images (:func:`resolve_uri`) are read only from the file's own folder, with
+their URIs percent-decoded, or from ``data:`` URIs.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ import colorsys
 import json
 import struct
 from pathlib import Path
+from urllib.parse import unquote, urlsplit
 
 import numpy as np
 
@@ -37,6 +46,13 @@ _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
 _FLOAT, _UINT = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+#: Most node instances one scene walk expands (instancing a mesh more often than this is
+#: taken for a node-graph bomb).
+MAX_INSTANCES = 10_000
+#: Most vertices the reader gathers from all instances together.
+MAX_VERTICES = 5_000_000
+#: Deepest node hierarchy the scene walk follows.
+MAX_INSTANCE_DEPTH = 64
 #: Golden-ratio hue step: consecutive primitives get well separated colours.
 _GOLDEN = 0.618033988749895
 
@@ -216,10 +232,7 @@ class _Buffers:
             elif uri.startswith("data:"):
                 self.cache[i] = base64.b64decode(uri.split(",", 1)[1])
             else:
-                path = self.base / uri
-                if not path.is_file():
-                    raise GLTFError(f"external buffer '{uri}' not found")
-                self.cache[i] = path.read_bytes()
+                self.cache[i] = resolve_uri(self.base, uri, "buffer").read_bytes()
         return self.cache[i]
 
     def accessor(self, i: int) -> np.ndarray:
@@ -238,6 +251,65 @@ class _Buffers:
             raise GLTFError(f"accessor {i} runs past the end of its buffer")
         out = np.ndarray((count, ncomp), dtype=dtype, buffer=raw, offset=start, strides=(stride, dtype.itemsize))
         return np.array(out)
+
+
+def resolve_uri(base: Path, uri: str, what: str) -> Path:
+    """The file a relative glTF ``uri`` names inside folder ``base``.
+
+    The URI is percent-decoded (``my%20box.bin`` names ``my box.bin``). Absolute paths,
+    other schemes, ``..`` and symbolic links leading out of ``base`` are refused: a glTF
+    file may only read beside itself.
+
+    Raises
+    ------
+    GLTFError
+        The URI leaves ``base`` or names no file.
+    """
+    parts = urlsplit(uri)
+    path = unquote(parts.path)
+    if parts.scheme or parts.netloc or path.startswith(("/", "\\")) or "\x00" in path:
+        raise GLTFError(f"external {what} '{uri}' is not a relative path beside the file; refused")
+    base = Path(base).resolve()
+    target = (base / path).resolve()
+    if not target.is_relative_to(base):
+        raise GLTFError(f"external {what} '{uri}' lies outside the file's folder; refused")
+    if not target.is_file():
+        raise GLTFError(f"external {what} '{uri}' not found")
+    return target
+
+
+def scene_instances(doc: dict, document_order: bool = True):
+    """Yield ``(node, world matrix)`` for every node instance of the default scene.
+
+    Depth first; ``document_order=False`` visits the last root and the last child first.
+
+    Raises
+    ------
+    GLTFError
+        More than :data:`MAX_INSTANCES` instances or :data:`MAX_INSTANCE_DEPTH` levels.
+    """
+    nodes = doc.get("nodes", [])
+    scenes = doc.get("scenes", [])
+    if scenes:
+        roots = scenes[doc.get("scene", 0)].get("nodes", [])
+    else:  # no scene: every node that is nobody's child is a root
+        children = {c for n in nodes for c in n.get("children", [])}
+        roots = [i for i in range(len(nodes)) if i not in children]
+    order = reversed if document_order else list
+    stack = [(r, np.eye(4), 0) for r in order(roots)]
+    count = 0
+    while stack:
+        ni, parent, depth = stack.pop()
+        if depth > MAX_INSTANCE_DEPTH:
+            raise GLTFError("node hierarchy is too deep or cyclic")
+        count += 1
+        if count > MAX_INSTANCES:
+            raise GLTFError(f"the scene expands to more than {MAX_INSTANCES} node instances "
+                            "(nodes listing the same children repeatedly); refused")
+        node = nodes[ni]
+        m = parent @ _node_matrix(node)
+        stack.extend((c, m, depth + 1) for c in order(node.get("children", [])))
+        yield node, m
 
 
 def _triangles(indices: np.ndarray, mode: int) -> np.ndarray:
@@ -290,23 +362,9 @@ def _collect(doc: dict, bufs: _Buffers) -> tuple[np.ndarray, np.ndarray, list[st
     required = set(doc.get("extensionsRequired", [])) - {"KHR_materials_unlit", "KHR_texture_transform"}
     if required:
         raise GLTFError(f"needs unsupported glTF extension(s): {', '.join(sorted(required))}")
-    nodes = doc.get("nodes", [])
-    scenes = doc.get("scenes", [])
-    if scenes:
-        roots = scenes[doc.get("scene", 0)].get("nodes", [])
-    else:  # no scene: every node that is nobody's child is a root
-        children = {c for n in nodes for c in n.get("children", [])}
-        roots = [i for i in range(len(nodes)) if i not in children]
     verts, faces, notes, skipped = [], [], [], 0
     n_verts = 0
-    stack = [(r, np.eye(4), 0) for r in roots]
-    while stack:
-        ni, parent, depth = stack.pop()
-        if depth > 64:
-            raise GLTFError("node hierarchy is too deep or cyclic")
-        node = nodes[ni]
-        m = parent @ _node_matrix(node)
-        stack.extend((c, m, depth + 1) for c in node.get("children", []))
+    for node, m in scene_instances(doc, document_order=False):
         if "mesh" not in node:
             continue
         for prim in doc["meshes"][node["mesh"]].get("primitives", []):
@@ -315,6 +373,9 @@ def _collect(doc: dict, bufs: _Buffers) -> tuple[np.ndarray, np.ndarray, list[st
                 skipped += 1
                 continue
             pos = bufs.accessor(prim["attributes"]["POSITION"]).astype(np.float64)
+            if n_verts + len(pos) > MAX_VERTICES:
+                raise GLTFError(f"the scene has more than {MAX_VERTICES} vertices in all its "
+                                "instances; refused")
             idx = (bufs.accessor(prim["indices"]).ravel().astype(np.int64)
                    if "indices" in prim else np.arange(len(pos), dtype=np.int64))
             if idx.size and (idx.min() < 0 or idx.max() >= len(pos)):

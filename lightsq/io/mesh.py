@@ -9,7 +9,9 @@ Readers
   data as it is (non-finite coordinates, the unshared vertices of STL), so the checks
   and repair notes below are truthful. Where open3d reads nothing (it rejects, e.g., OBJ
   files mixing ``f a`` and ``f a/b`` faces), pymeshlab is tried; its error message is
-  the one reported when neither can read the file. Both C++ readers can crash the
+  the one reported when neither can read the file. Both first pass
+  :mod:`lightsq.io.headers`, so a header's claimed counts are bounded by the file's size
+  and OBJ face indices name existing vertices. Both C++ readers can crash the
   process on corrupt files, so they run in a forked child process.
 
 Checks and repairs
@@ -42,6 +44,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from lightsq.errors import InputError
+from lightsq.io import headers
 from lightsq.io.gltf import GLTFError, read_gltf_triangles
 
 SUPPORTED = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
@@ -181,6 +184,7 @@ def _read(path: Path, ext: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
         with open(path, "rb") as fh:
             if fh.read(3) != b"ply":
                 raise InputError(path, "not a PLY file (no 'ply' header)")
+    headers.check(path, ext)
     return _read_isolated(path, ext)
 
 

@@ -38,13 +38,13 @@ import json
 import mimetypes
 import struct
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from lightsq.geometry import superquadric
-from lightsq.io.gltf import GLTFError, _Buffers, _colour, _json, _node_matrix, _triangles, _vertex_normals, parse_glb
+from lightsq.io.gltf import (GLTFError, _Buffers, _colour, _json, _triangles, _vertex_normals, parse_glb,
+                             resolve_uri, scene_instances)
 from lightsq.primitives import Abstraction
 
 #: Attributes that only make sense with a skeleton, which the parts do not carry.
@@ -284,22 +284,10 @@ def parts_glb(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstraction,
 
 def _instances(doc: dict) -> list[tuple[np.ndarray, dict]]:
     """``(world matrix, mesh primitive)`` for every triangle primitive of the default scene."""
-    nodes = doc.get("nodes", [])
-    scenes = doc.get("scenes", [])
-    if scenes:
-        roots = scenes[doc.get("scene", 0)].get("nodes", [])
-    else:
-        children = {c for n in nodes for c in n.get("children", [])}
-        roots = [i for i in range(len(nodes)) if i not in children]
-    out, stack = [], [(r, np.eye(4), 0) for r in reversed(roots)]
-    while stack:
-        ni, parent, depth = stack.pop()
-        if depth > 64:
-            raise GLTFError("node hierarchy is too deep or cyclic")
-        m = parent @ _node_matrix(nodes[ni])
-        stack.extend((c, m, depth + 1) for c in reversed(nodes[ni].get("children", [])))
-        if "mesh" in nodes[ni]:
-            for prim in doc["meshes"][nodes[ni]["mesh"]].get("primitives", []):
+    out = []
+    for node, m in scene_instances(doc):
+        if "mesh" in node:
+            for prim in doc["meshes"][node["mesh"]].get("primitives", []):
                 if prim.get("mode", 4) in (4, 5, 6) and "POSITION" in prim.get("attributes", {}):
                     out.append((m, prim))
     return out
@@ -345,9 +333,7 @@ def _image_bytes(image: dict, doc: dict, bufs: _Buffers, base: Path) -> tuple[by
     if uri.startswith("data:"):
         head, _, payload = uri.partition(",")
         return base64.b64decode(payload), head[5:].split(";")[0] or "image/png"
-    path = base / unquote(uri)
-    if not path.is_file():
-        raise GLTFError(f"external image '{uri}' not found")
+    path = resolve_uri(base, uri, "image")
     return path.read_bytes(), image.get("mimeType") or mimetypes.guess_type(path.name)[0] or "image/png"
 
 
