@@ -5,8 +5,9 @@
 With no arguments it abstracts the sample mesh shipped inside the package. Hydra stays at
 this edge; the job itself is :func:`lightsq.app.run_job`.
 
-The run folder is decided before Hydra starts: :func:`main` composes the configuration
-exactly as Hydra will, resolves ``hydra.run.dir`` from it, refuses a folder that is in
+The settings and the run folder are decided before Hydra starts: :func:`main` composes
+the configuration exactly as Hydra will, checks its settings (:mod:`lightsq.settings`),
+resolves ``hydra.run.dir`` from it, refuses a folder that is in
 use, and points Hydra at a scratch folder of its own beside it, which the job publishes
 by a rename when it succeeds and removes when it fails (see :mod:`lightsq.runfolder`).
 """
@@ -25,7 +26,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from . import runfolder
+from . import runfolder, settings
 from .errors import ConfigError, LightSQError, OutputError
 
 log = logging.getLogger("lightsq")
@@ -101,7 +102,9 @@ def main() -> None:
         _app()  # Hydra's own flags (--help, --cfg, --multirun, ...): Hydra decides
         return
     try:
-        target = run_dir(resolved_config(argv))
+        cfg = resolved_config(argv)
+        settings.check(cfg)
+        target = run_dir(cfg)
         runfolder.check(target)
         folder = runfolder.stage(target)
     except LightSQError as err:

@@ -1,0 +1,96 @@
+"""Check a resolved run configuration before any work: every stage parameter's type, every
+number's range.
+
+Types come from the stage dataclasses' annotations (``int`` takes integers only, ``float``
+any finite real number, ``bool`` true/false). Every number must be finite and not
+negative, except where :data:`RANGES` says otherwise; :data:`RANGES` also bounds the
+settings whose size is memory: the grids are ``resolution³`` voxels, and each grid-sized
+array takes ``8 · resolution³`` bytes (134 MB at the maximum, 256; the pipeline holds
+several at once).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+
+from hydra.utils import get_class
+from omegaconf import DictConfig, OmegaConf
+
+from .errors import ConfigError
+
+#: Largest voxel grid per axis (memory grows with its cube).
+MAX_RESOLUTION = 256
+#: ``config key -> (lowest, highest)`` where not ``[0, inf)``; ``None`` leaves a side open.
+RANGES = {
+    "seed": (0, None),
+    "stage.voxelize.resolution": (8, MAX_RESOLUTION),
+    "stage.multiscale.max_resolution": (8, MAX_RESOLUTION),
+    "stage.convex_split.max_convex_hull": (-1, None),
+    "stage.export.n_lat": (3, 1024),
+    "stage.export.n_lon": (3, 1024),
+}
+
+
+def check(cfg: DictConfig) -> None:
+    """Raise :class:`ConfigError` naming the first setting of ``cfg`` that is out of type or range."""
+    _number("seed", OmegaConf.select(cfg, "seed"), int, RANGES["seed"])
+    for spec in cfg.pipeline.nodes:
+        name = str(spec.name)
+        stage_cfg = cfg.get("stage", {}).get(name)
+        if stage_cfg is None or "_target_" not in stage_cfg:
+            continue  # the pipeline builder names what is missing
+        try:
+            cls = get_class(str(stage_cfg._target_))
+        except Exception as err:  # noqa: BLE001 - Hydra wraps the import error
+            raise ConfigError(f"stage.{name}._target_: cannot import {stage_cfg._target_} "
+                              f"({err.__class__.__name__})") from None
+        if not dataclasses.is_dataclass(cls):
+            continue
+        hints = typing.get_type_hints(cls)
+        for field in dataclasses.fields(cls):
+            if field.name in stage_cfg:
+                key = f"stage.{name}.{field.name}"
+                _check(key, _source(stage_cfg, field.name, key), stage_cfg[field.name],
+                       hints[field.name])
+
+
+def _source(node: DictConfig, field: str, key: str) -> str:
+    """The key a setting comes from: ``fit.w`` for ``stage.block.w: ${fit.w}``."""
+    raw = node._get_node(field)._value()
+    if isinstance(raw, str) and raw.startswith("${") and raw.endswith("}") and ":" not in raw:
+        return f"{raw[2:-1]} (through {key})"
+    return key
+
+
+def _check(key: str, label: str, value, hint) -> None:
+    """``value`` against the annotation ``hint`` when it is bool, int or float (or Optional)."""
+    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+    args = typing.get_args(hint) if union else (hint,)
+    if value is None and type(None) in args:
+        return
+    kinds = [a for a in args if a is not type(None)]
+    if len(kinds) != 1:  # a choice of types (a list or "auto"): the stage decides
+        return
+    if kinds[0] is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{label}: expected true or false, got {value!r}")
+    elif kinds[0] in (int, float):
+        _number(label, value, kinds[0], RANGES.get(key, (0, None)))
+
+
+def _number(label: str, value, kind: type, bounds: tuple) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            kind is int and not isinstance(value, int)):
+        what = "an integer" if kind is int else "a number"
+        raise ConfigError(f"{label}: expected {what}, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{label}: must be finite, got {value!r}")
+    low, high = bounds
+    if (low is not None and value < low) or (high is not None and value > high):
+        span = (f"between {low} and {high}" if high is not None else f"at least {low}")
+        extra = (f" (memory grows with its cube: 8·{high}³ bytes per grid array)"
+                 if high == MAX_RESOLUTION else "")
+        raise ConfigError(f"{label}: must be {span}, got {value!r}{extra}")

@@ -1,0 +1,45 @@
+"""Settings are checked before any work: one line naming the key, nothing written."""
+
+import pytest
+
+from conftest import CHEAP, assert_one_error_line, lightsq
+from lightsq.api import load_config
+from lightsq.errors import ConfigError
+from lightsq.settings import MAX_RESOLUTION, check
+
+
+@pytest.mark.parametrize("value", ["-5", "abc", "0", "4", "3", "2000", "1.5", "true"])
+def test_bad_resolution_is_refused_before_anything_is_written(tmp_path, box, value):
+    res = lightsq([f"input={box}", f"hydra.run.dir={tmp_path / 'R'}", *CHEAP,
+                   f"stage.voxelize.resolution={value}"], tmp_path)
+    assert res.returncode == 1
+    assert_one_error_line(res.stderr, res.stdout, "stage.voxelize.resolution")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("override, words", [
+    ("fit.w=-1", ["fit.w", "stage.block.w", "at least 0"]),
+    ("fit.n_iter=abc", ["fit.n_iter", "integer"]),
+    ("stage.fill.min_precision=nan", ["stage.fill.min_precision", "finite"]),
+    ("stage.block.settle_ties=3", ["stage.block.settle_ties", "true or false"]),
+    ("seed=-1", ["seed", "at least 0"]),
+    (f"stage.voxelize.resolution={MAX_RESOLUTION + 1}", ["between 8 and 256", "memory"]),
+])
+def test_every_numeric_setting_is_typed_and_ranged(override, words):
+    with pytest.raises(ConfigError) as err:
+        check(load_config("lightsq", [override]))
+    for word in words:
+        assert word in str(err.value)
+
+
+@pytest.mark.parametrize("pipeline", ["lightsq", "carve", "mps", "one_per_hull"])
+def test_shipped_configs_pass(pipeline):
+    check(load_config(pipeline, ["stage.voxelize.resolution=8"]))
+    check(load_config(pipeline, [f"stage.voxelize.resolution={MAX_RESOLUTION}"]))
+
+
+def test_unknown_key_is_one_line(tmp_path, box):
+    res = lightsq([f"input={box}", "stage.voxelize.resolutoin=32"], tmp_path)
+    assert res.returncode == 1
+    assert_one_error_line(res.stderr, res.stdout, "stage.voxelize.resolutoin")
+    assert list(tmp_path.iterdir()) == []
