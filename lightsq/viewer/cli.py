@@ -11,13 +11,31 @@ from lightsq.errors import LightSQError
 from lightsq.viewer.server import make_server, url
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors in one line, like the rest of lightsq."""
+
+    def error(self, message):
+        print(f"lightsq view: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{port} is not a port number (0-65535)")
+    return port
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="lightsq view",
         description="Show a lightsq run folder in the browser (served on 127.0.0.1 only); "
                     "select a primitive and refine it with the multiscale stage.")
     p.add_argument("run_dir", help="a run folder written by lightsq (has primitives.json)")
-    p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--port", type=_port, default=0, help="port on 127.0.0.1 (default: a free one)")
     p.add_argument("--verbose", action="store_true", help="log every request")
     return p
 

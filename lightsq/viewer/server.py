@@ -19,8 +19,13 @@ Security
   folders, never by joining a path: a path with ``..``, a backslash, an absolute or
   encoded traversal (``%2e%2e``, ``%2f``) simply names nothing, and gets 404.
 * Refine: any method but POST gets 405; a body that is not JSON ``{"id": <int>}`` naming
-  a primitive of that run gets 400 with a message; a run whose pipeline has no
-  multiscale node gets 501; a refine while another runs gets 409.
+  a primitive of that run gets 400 with a message (so does one over :data:`MAX_BODY`
+  bytes or nested deeper than :data:`MAX_DEPTH`, before it is parsed); a run whose
+  pipeline has no multiscale node gets 501; a refine while another runs gets 409.
+* Resources: a connection idle for :data:`IDLE_TIMEOUT_S` is closed; at most
+  :data:`MAX_THREADS` connections are served at once (more are closed at once); a client
+  that goes away mid-answer (broken pipe, reset) is logged at debug level, without a
+  traceback.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import json
 import logging
 import re
 import shutil
+import sys
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -44,6 +50,12 @@ log = logging.getLogger("lightsq.viewer")
 STATIC = Path(__file__).resolve().parent / "static"
 LOCAL_HOSTS = ("localhost", "127.0.0.1", "::1")
 MAX_BODY = 4096
+#: Deepest bracket nesting a refine body may have (``{"id": 3}`` has 1).
+MAX_DEPTH = 4
+#: Seconds a connection may stay silent before it is closed.
+IDLE_TIMEOUT_S = 30.0
+#: Most connections served at once.
+MAX_THREADS = 32
 _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
           ".css": "text/css; charset=utf-8", ".json": "application/json",
           ".glb": "model/gltf-binary", ".usda": "text/plain; charset=utf-8",
@@ -132,6 +144,7 @@ class Handler(BaseHTTPRequestHandler):
     server_version = "lightsq-view"
     sys_version = ""
     protocol_version = "HTTP/1.1"
+    timeout = IDLE_TIMEOUT_S  # socket timeout: an idle connection ends its thread
     viewer: Viewer  # set on the subclass made by make_server
 
     # -- plumbing ------------------------------------------------------------------
@@ -272,6 +285,8 @@ class Handler(BaseHTTPRequestHandler):
         ctype = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
         if ctype != "application/json":
             return None, f"{expect}: Content-Type must be application/json, not {ctype or 'missing'}"
+        if _nesting(body) > MAX_DEPTH:
+            return None, f"{expect}: the body is nested deeper than {MAX_DEPTH} levels"
         try:
             data = json.loads(body.decode("utf-8"))
         except (UnicodeDecodeError, ValueError):
@@ -295,6 +310,62 @@ class Handler(BaseHTTPRequestHandler):
             self._error(405, "method not allowed", {"Allow": "GET, HEAD, POST"})
 
 
+def _nesting(body: bytes) -> int:
+    """Deepest bracket nesting of a JSON text (brackets inside strings do not count)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in body.decode("utf-8", "replace"):
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+class BoundedServer(ThreadingHTTPServer):
+    """A threading server with at most :data:`MAX_THREADS` connections at once, quiet
+    about clients that hang up."""
+
+    daemon_threads = True
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.slots = threading.BoundedSemaphore(MAX_THREADS)
+
+    def process_request(self, request, client_address):
+        if not self.slots.acquire(blocking=False):
+            self.shutdown_request(request)  # over the bound: refuse the connection at once
+            return
+        try:
+            super().process_request(request, client_address)
+        except Exception:
+            self.slots.release()
+            raise
+
+    def process_request_thread(self, request, client_address):
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self.slots.release()
+
+    def handle_error(self, request, client_address):
+        err = sys.exc_info()[1]
+        if isinstance(err, (ConnectionError, TimeoutError)):
+            log.debug("%s went away: %s", client_address[0], err)
+        else:
+            log.error("error answering %s: %s: %s", client_address[0], type(err).__name__, err)
+
+
 def make_server(run_dir, port: int = 0, refine=None) -> tuple[ThreadingHTTPServer, Viewer]:
     """A server for ``run_dir`` on 127.0.0.1:``port`` (0 picks a free port); not started.
 
@@ -302,9 +373,7 @@ def make_server(run_dir, port: int = 0, refine=None) -> tuple[ThreadingHTTPServe
     """
     viewer = Viewer(RunFolder.open(run_dir), refine=refine)
     handler = type("ViewerHandler", (Handler,), {"viewer": viewer})
-    server = ThreadingHTTPServer(("127.0.0.1", port), handler)
-    server.daemon_threads = True
-    return server, viewer
+    return BoundedServer(("127.0.0.1", port), handler), viewer
 
 
 def url(server: ThreadingHTTPServer) -> str:
