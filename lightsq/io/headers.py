@@ -9,7 +9,9 @@ in Python and refuse such files with :class:`~lightsq.errors.InputError`:
   vertex and per face, the smallest binary encoding), so claimed counts are bounded by
   the file's size.
 * binary STL: the triangle count must match the file's size (84 + 50 bytes a triangle).
-* OBJ: every face index must name a vertex (1-based, or negative: relative to the last).
+* OBJ: every face index must name a vertex (1-based, or negative: relative to the last);
+  and the coordinates must survive the OBJ readers' 32-bit floats (a box scaled by 1e40
+  would read as infinite, one scaled by 1e-300 as a point), else the reason is said.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 import re
 import struct
 from pathlib import Path
+
+import numpy as np
 
 from lightsq.errors import InputError
 
@@ -36,7 +40,7 @@ def check(path: Path, ext: str) -> None:
     elif ext == ".stl":
         _check_stl(path, size)
     elif ext == ".obj":
-        _check_obj_indices(path)
+        _check_obj(path)
 
 
 def _check_counts(path: Path, size: int, counts: dict[str, int]) -> None:
@@ -91,14 +95,15 @@ def _check_stl(path: Path, size: int) -> None:
                                f"{size} bytes can hold: the file is truncated or corrupt")
 
 
-def _check_obj_indices(path: Path) -> None:
-    n_vertices = 0
+def _check_obj(path: Path) -> None:
+    n_vertices, coords = 0, []
     for line in path.read_bytes().splitlines():
         words = line.split(b"#", 1)[0].split()
         if not words:
             continue
         if words[0] == b"v":
             n_vertices += 1
+            coords.append(words[1:4])
         elif words[0] == b"f":
             for token in words[1:]:
                 first = token.split(b"/", 1)[0]
@@ -110,3 +115,23 @@ def _check_obj_indices(path: Path) -> None:
                 if k == 0 or abs(k) > n_vertices:
                     raise InputError(path, f"a face refers to vertex {k}, but only {n_vertices} "
                                            "vertices are defined before it")
+    _check_single_precision(path, coords)
+
+
+def _check_single_precision(path: Path, coords: list[list[bytes]]) -> None:
+    """Refuse coordinates whose bounding box 32-bit floats cannot hold or resolve."""
+    try:
+        v = np.array(coords, dtype=np.float64)
+    except ValueError:
+        return  # malformed vertex lines: the reader reports them
+    if v.ndim != 2 or v.shape[1] != 3 or not np.isfinite(v).all():
+        return  # the reader and the loader's checks name these
+    with np.errstate(over="ignore"):
+        extent = float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+        v32 = v.astype(np.float32)
+    if not np.isfinite(v32).all():
+        raise InputError(path, f"coordinates up to {np.abs(v).max():.3g} exceed the 32-bit "
+                               "floats the OBJ reader uses: rescale the mesh")
+    if extent > 0 and float(np.ptp(v32.astype(np.float64), axis=0).max()) < 0.5 * extent:
+        raise InputError(path, f"the mesh's extent {extent:.3g} is too small for the 32-bit "
+                               "floats the OBJ reader uses: rescale the mesh")

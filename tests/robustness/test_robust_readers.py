@@ -154,3 +154,15 @@ def test_malformed_header_is_an_input_error_or_a_mesh(tmp_path, fmt, counts, bod
             load_mesh(path)
         except InputError as err:
             assert str(err).startswith(f"{path}: ") and "\n" not in str(err)
+
+
+@pytest.mark.parametrize("scale, words", [(1e40, "exceed the 32-bit"), (1e-300, "too small")])
+def test_obj_coordinates_beyond_single_precision_give_the_reason(tmp_path, scale, words):
+    path = write_obj(tmp_path / "box.obj", BOX_VERTICES * scale)
+    with pytest.raises(InputError, match=words):
+        load_mesh(path)
+
+
+def test_obj_at_large_but_representable_scale_loads(tmp_path):
+    mesh, _ = load_mesh(write_obj(tmp_path / "box.obj", BOX_VERTICES * 1e30))
+    assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(3e30, rel=1e-6)
