@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import BOX_FACES, BOX_VERTICES, write_obj
+from robust_cli import BOX_FACES, BOX_VERTICES, write_obj
 from lightsq.errors import InputError
 from lightsq.io import load_mesh
 

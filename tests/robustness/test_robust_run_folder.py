@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from conftest import CHEAP, assert_one_error_line, lightsq, snapshot
+from robust_cli import CHEAP, assert_one_error_line, lightsq, snapshot
 
 RUN_FILES = {"primitives.json", "primitives.glb", "parts.glb", "primitives.usda",
              "metrics.json", "lightsq.log", ".hydra"}

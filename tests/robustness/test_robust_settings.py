@@ -2,7 +2,7 @@
 
 import pytest
 
-from conftest import CHEAP, assert_one_error_line, lightsq
+from robust_cli import CHEAP, assert_one_error_line, lightsq
 from lightsq.api import load_config
 from lightsq.errors import ConfigError
 from lightsq.settings import MAX_RESOLUTION, check
