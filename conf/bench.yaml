@@ -42,6 +42,22 @@ hydra:
   job:
     name: bench
     chdir: false
+  help:
+    app_name: lightsq-bench
+    template: |
+      lightsq-bench: every (mesh x pipeline) as one job of a Hydra multirun, then a report.
+
+      Usage: lightsq-bench data=DIR_OR_GLOB [pipelines=[lightsq,carve,mps]] [out=DIR] [KEY=VALUE ...]
+
+        data=...                  a folder (searched recursively), a glob, a file or a list of them
+        exclude=[reference/*]     fnmatch patterns on mesh names to leave out
+        pipelines=all             pipeline configs to compare
+        out=DIR                   results.csv, summary.md, plots/, contact_sheet.png, runs/
+        hydra/launcher=bench_ray  or bench_slurm: run the jobs on a Ray cluster or on SLURM
+        any lightsq option        applies to every job (stage.voxelize.resolution=64 ...)
+
+      Config groups and their options:
+      $APP_CONFIG_GROUPS
   sweep:
     dir: ${lightsq.abspath:${out},${hydra.runtime.cwd}}
     subdir: runs/${hydra.runtime.choices.pipeline}/${lightsq.slug:${mesh}}

@@ -19,6 +19,17 @@ fit:
   tau_start: 4.0        # fit truncation annealed from this many voxels ...
   tau_end: 1.0          # ... down to this (carving always uses tau = V)
   band: 2.0             # active region: shell |phi| < band * tau around the primitive
+# Render preview.png (the input beside its primitives) into the run folder.
+preview: true
+# Progress lines on stderr while the stages run (only when stderr is a terminal).
+quiet: false
+# physics=true (short for physics.enabled=true) also writes physics/model.xml (MJCF) and
+# physics/model.urdf: one rigid body, one convex collision mesh per primitive.
+physics:
+  enabled: false
+  density: 1000.0       # kg/m^3, the input's units read as metres
+  n_lat: 12             # collision mesh tessellation: latitude bands ...
+  n_lon: 24             # ... and longitude segments per primitive
 cache:
   enabled: true
   # Relative paths are taken from the directory lightsq is started in.
@@ -30,3 +41,46 @@ hydra:
   job:
     name: lightsq
     chdir: false
+  help:
+    app_name: lightsq
+    header: |
+      lightsq: abstract a triangle mesh into superquadrics (Light-SQ).
+    footer: |
+      lightsq --cfg job [ARGS]   prints the whole resolved config; --hydra-help Hydra's own flags.
+    template: |
+      ${hydra.help.header}
+      Usage: lightsq [MESH] [KEY=VALUE ...]
+             lightsq view RUN_FOLDER
+
+      MESH (.glb .gltf .obj .ply .stl .off) is any path, spaces and non-ASCII included
+      (the same as input=PATH); without one, the sample mesh shipped in the package.
+
+      Pipelines (pipeline=NAME):
+        lightsq       the full method: slices, convex split, merge, block, regrow, fill,
+                      prune, multiscale (default)
+        carve         voxelize and the carving fill only (faster; no structure stages)
+        one_per_hull  one superquadric per merged convex part
+        mps           Marching-Primitives, the baseline
+
+      Main options:
+        hydra.run.dir=DIR                 the run folder (default outputs/runs/<time>_<pipeline>)
+        stage.voxelize.resolution=100     SDF grid resolution per axis
+        stage.fill.w=0.02                 coverage prior (smaller: fewer, larger primitives)
+        stage/convex_split=coacd          swap one stage's implementation (stage/NODE=IMPL)
+        stage.multiscale.targets=auto     refine the worst-fitting primitives (or [3,7])
+        physics=true physics.density=1000 also write physics/model.xml (MJCF) and model.urdf
+        preview=false                     no preview.png
+        quiet=true                        no progress lines on stderr
+        cache.dir=DIR cache.enabled=false the stage cache
+        --config-dir DIR                  add a folder of your own configs (pipeline/NAME.yaml ...)
+
+      Examples:
+        lightsq chair.glb
+        lightsq "my chair.glb" pipeline=carve hydra.run.dir=outputs/chair
+        lightsq mesh.ply stage/fill=marching_primitives stage.voxelize.resolution=64
+        lightsq mesh.obj physics=true physics.density=700
+
+      Config groups and their options:
+      $APP_CONFIG_GROUPS
+
+      ${hydra.help.footer}

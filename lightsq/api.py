@@ -7,30 +7,21 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 
 from .app import JobResult, run_job
+from .configs import config_dir
 from .io import Mesh
-
-_CONF = str(Path(__file__).resolve().parents[1] / "conf")
+from .overrides import expand_switches, literal
 
 
 def load_config(pipeline: str = "carve", overrides=(), **kw):
-    """Compose ``conf/config.yaml`` with ``pipeline`` and Hydra-style overrides.
+    """Compose the packaged ``config.yaml`` with ``pipeline`` and Hydra-style overrides.
 
-    Keyword overrides may spell dots as ``__``: ``stage__fill__w=0.1``.
+    Keyword overrides may spell dots as ``__``: ``stage__fill__w=0.1``; ``physics=True``
+    is short for ``physics__enabled=True``.
     """
     items = [f"pipeline={pipeline}", *overrides]
-    items += [f"{k.replace('__', '.')}={_literal(v)}" for k, v in kw.items()]
-    with initialize_config_dir(config_dir=_CONF, version_base=None):
-        return compose(config_name="config", overrides=items)
-
-
-def _literal(v) -> str:
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, (list, tuple)):
-        return "[" + ",".join(_literal(x) for x in v) + "]"
-    return str(v)
+    items += [f"{k.replace('__', '.')}={literal(v)}" for k, v in kw.items()]
+    with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+        return compose(config_name="config", overrides=expand_switches(items))
 
 
 def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), **kw):
@@ -40,7 +31,7 @@ def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), 
     ----------
     path_or_mesh : str, Path or Mesh
     pipeline : str
-        A config in ``conf/pipeline/`` (``carve``, ``mps``, ...).
+        A pipeline config (``carve``, ``mps``, ...: :func:`lightsq.configs.pipeline_names`).
     run_dir : path, optional
         Where to write ``primitives.json``, ``primitives.glb`` and ``metrics.json``.
     overrides, **kw
@@ -53,7 +44,7 @@ def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), 
     """
     mesh = path_or_mesh if isinstance(path_or_mesh, Mesh) else None
     if mesh is None:
-        kw = {**kw, "input": str(Path(path_or_mesh))}
+        kw = {**kw, "input": Path(path_or_mesh)}  # quoted: any file name
     cfg = load_config(pipeline, overrides, **kw)
     job: JobResult = run_job(cfg, Path(run_dir) if run_dir else None, mesh=mesh)
     return job.abstraction.primitives, job.metrics

@@ -1,9 +1,12 @@
 """``lightsq``: abstract one mesh into superquadrics (a Hydra app).
 
-    lightsq input=mesh.glb pipeline=carve hydra.run.dir=outputs/chair
+    lightsq mesh.glb pipeline=carve hydra.run.dir=outputs/chair
+    lightsq input=mesh.glb pipeline=carve            # the same
 
 With no arguments it abstracts the sample mesh shipped inside the package. Hydra stays at
-this edge; the job itself is :func:`lightsq.app.run_job`.
+this edge; the job itself is :func:`lightsq.app.run_job`. The configs are found as the
+package ``lightsq.conf`` (:mod:`lightsq.configs`); ``--config-dir DIR`` adds a folder of
+one's own.
 """
 
 from __future__ import annotations
@@ -18,10 +21,12 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from .app import run_job, summary
+from .configs import config_dir
 from .errors import LightSQError
+from .overrides import command_line
 
 log = logging.getLogger("lightsq")
-_CONF = str(Path(__file__).resolve().parents[1] / "conf")
+_CONF = str(config_dir())
 
 @hydra.main(config_path=_CONF, config_name="config", version_base=None)
 def _app(cfg: DictConfig) -> None:
@@ -50,6 +55,7 @@ def main() -> None:
         from .viewer.cli import main as view_main
 
         raise SystemExit(view_main(sys.argv[2:]))
+    sys.argv[1:] = command_line(sys.argv[1:])  # a leading mesh path, physics=true
     target = _explicit_run_dir(sys.argv[1:])
     if target is not None and target.exists() and any(target.iterdir()):
         print(f"lightsq: error: {target}: run folder already exists and is not empty "

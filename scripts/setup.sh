@@ -27,7 +27,7 @@ fi
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-if ! .venv/bin/python -m pip install -q -e '.[test,ray,slurm,coacd]' >.venv/pip.log 2>&1; then
+if ! .venv/bin/python -m pip install -q -e '.[test,bench,ray,slurm,coacd,physics]' >.venv/pip.log 2>&1; then
     grep -v '^WARNING: Location' .venv/pip.log >&2
     echo "setup: pip install failed (full log: .venv/pip.log)" >&2
     exit 1

@@ -3,7 +3,7 @@
     lightsq-bench data=DIR_OR_GLOB pipelines=[carve,mps] out=DIR
     lightsq-bench data=DIR hydra/launcher=bench_ray        # or bench_slurm, bench_submitit_local
 
-A Hydra app on ``conf/bench.yaml`` (which includes the ``lightsq`` config, so every
+A Hydra app on the packaged ``bench.yaml`` (which includes the ``lightsq`` config, so every
 lightsq override applies to all jobs). ``hydra.mode`` is ``MULTIRUN`` there: no ``-m``.
 The sweep (``hydra.sweeper.params``) is ``pipeline x mesh``, worked out from ``data`` and
 ``pipelines`` by the resolvers of :mod:`lightsq.bench.resolvers`; the jobs run through
@@ -14,21 +14,18 @@ the configured Hydra launcher plugin (joblib by default); each job is
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import hydra
 
 from lightsq.bench import resolvers  # noqa: F401  (before Hydra composes the config)
 from lightsq.bench.job import run_bench_job
-
-CONF = str(Path(__file__).resolve().parents[2] / "conf")
+from lightsq.configs import config_dir
 
 
 def main() -> None:
     """Console entry point."""
     # Decorate here, not at module level: the launchers pickle the task function, and
     # lightsq.bench.job.run_bench_job pickles by reference.
-    hydra.main(config_path=CONF, config_name="bench", version_base=None)(run_bench_job)()
+    hydra.main(config_path=str(config_dir()), config_name="bench", version_base=None)(run_bench_job)()
 
 
 if __name__ == "__main__":

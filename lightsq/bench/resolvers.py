@@ -19,18 +19,13 @@ from pathlib import Path
 from omegaconf import ListConfig, OmegaConf
 
 from lightsq.bench.meshes import find_meshes, slug
-
-CONF = Path(__file__).resolve().parents[2] / "conf"
-
-
-def available_pipelines() -> list[str]:
-    """The pipeline configs there are: ``conf/pipeline/*.yaml``."""
-    return sorted(p.stem for p in (CONF / "pipeline").glob("*.yaml"))
+from lightsq import configs
+from lightsq.overrides import quote
 
 
 def pipeline_names(pipelines) -> list[str]:
     """``pipelines`` (a list, one name, or ``all``) checked against the configs there are."""
-    have = available_pipelines()
+    have = configs.pipeline_names()
     if isinstance(pipelines, (list, tuple, ListConfig)):
         names = [str(p) for p in pipelines]
     else:
@@ -45,15 +40,10 @@ def pipeline_names(pipelines) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _quote(value: str) -> str:
-    """A Hydra override value quoted so any path character survives."""
-    return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
-
-
 def sweep_meshes(data, exclude=None) -> str:
     meshes = find_meshes(_plain(data), base=os.getcwd(), exclude=_plain(exclude) or ())
     meshes.sort(key=lambda m: (-m.path.stat().st_size, m.name))
-    return ",".join(_quote(m.name) for m in meshes)
+    return ",".join(quote(m.name) for m in meshes)
 
 
 def sweep_pipelines(pipelines) -> str:

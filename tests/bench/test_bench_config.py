@@ -7,6 +7,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
+from lightsq import configs
 from lightsq.bench import resolvers
 from lightsq.bench.callbacks import BenchError, sweep_jobs
 
@@ -39,8 +40,8 @@ def test_the_sweep_is_pipelines_by_meshes_largest_first(data):
 
 
 def test_pipelines_are_checked_against_the_configs(data):
-    assert resolvers.pipeline_names("all") == resolvers.available_pipelines()
-    assert {"carve", "mps"} <= set(resolvers.available_pipelines())
+    assert resolvers.pipeline_names("all") == configs.pipeline_names()
+    assert {"carve", "mps"} <= set(configs.pipeline_names())
     cfg = _compose([f"data={data}", "pipelines=[carve,nope]"])
     with pytest.raises(Exception, match="conf/pipeline/<name>.yaml for nope"):
         OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)
