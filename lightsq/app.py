@@ -64,11 +64,20 @@ def build_pipeline(cfg: DictConfig) -> Pipeline:
     return Pipeline(nodes, sources=(keys.MESH.name, keys.SOURCE.name))
 
 
-def provenance(source: SourceFile, cfg: DictConfig) -> dict:
+def source_of(path: Path) -> SourceFile:
+    """The input file's record: its absolute path and content hash."""
+    return SourceFile(str(Path(path).resolve()), mesh_file_hash(path))
+
+
+def provenance(source: SourceFile, mesh_key: str, cfg: DictConfig) -> dict:
+    """Where a result came from: the input file (``null`` fields for a mesh handed over
+    without one), the loaded mesh's content key (as the stage cache hashes it), the
+    pipeline, the seed and the versions of lightsq, Python and the main dependencies."""
     versions = {"lightsq": _version("lightsq"), "python": platform.python_version()}
     versions.update({d: _version(d) for d in _DEPENDENCIES})
-    return {"input": source.path, "input_sha256": source.sha256,
-            "pipeline": str(cfg.pipeline.name), "seed": int(cfg.seed), "versions": versions}
+    return {"input": source.path or None, "input_sha256": source.sha256 or None,
+            "mesh_key": mesh_key, "pipeline": str(cfg.pipeline.name), "seed": int(cfg.seed),
+            "versions": versions}
 
 
 def _version(dist: str) -> str:
@@ -78,44 +87,48 @@ def _version(dist: str) -> str:
         return "unknown"
 
 
-def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None):
+def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
+            source: SourceFile | None = None):
     """Load the configured input and run the configured pipeline through its cache.
 
-    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; its
-    source is then unknown. ``pipeline`` is ``build_pipeline(cfg)`` when given already.
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; ``source``
+    then says which file it was read from (:func:`source_of`; unknown when not given).
+    ``pipeline`` is ``build_pipeline(cfg)`` when given already.
     Returns ``(RunResult, mesh, source, path)``.
     """
     pipeline = build_pipeline(cfg) if pipeline is None else pipeline
     path = input_path(cfg)
-    source = SourceFile()
     if mesh is None:
         mesh, notes = load_mesh(path)
         for note in notes:
             log.warning("%s: %s", path, note)
-        source = SourceFile(str(path.resolve()), mesh_file_hash(path))
+        source = source_of(path)
+    source = SourceFile() if source is None else source
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
     result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source},
                  cache=cache, passthrough=(LightSQError,))
     return result, mesh, source, path
 
 
-def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None) -> JobResult:
+def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None,
+            source: SourceFile | None = None) -> JobResult:
     """Run the configured pipeline on the configured input and fill ``run_dir``.
 
-    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``.
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``, and
+    ``source`` names its file (see :func:`execute`).
     ``metrics["wall_seconds"]`` counts loading the mesh and running every stage; building
     the stage graph comes first, off the clock, since its first use in a process imports
     the stage modules, which no later job pays.
     """
     pipeline = build_pipeline(cfg)
     started = time.perf_counter()
-    result, mesh, source, path = execute(cfg, mesh, pipeline)
+    result, mesh, source, path = execute(cfg, mesh, pipeline, source)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}
     metrics["cache_hits"] = [r.name for r in result.records if r.cached]
     metrics["wall_seconds"] = round(time.perf_counter() - started, 3)
-    metrics["provenance"] = provenance(source, cfg) if source.path else {}
+    metrics["provenance"] = provenance(source, result.keys[keys.MESH.name], cfg)
     if run_dir is not None:
         run_dir = Path(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)

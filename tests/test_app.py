@@ -22,3 +22,17 @@ def test_wall_seconds_leave_out_building_the_stage_graph(monkeypatch):
     total = time.perf_counter() - started
     assert 0 < job.metrics["wall_seconds"] <= total - 0.5
     assert job.metrics["wall_seconds"] >= sum(job.metrics["seconds"].values())
+
+
+def test_a_mesh_handed_over_without_its_file_still_has_provenance():
+    from lightsq.io import load_mesh
+
+    cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24"])
+    mesh, _ = load_mesh(app.SAMPLE_MESH)
+    bare = app.run_job(cfg, None, mesh=mesh).metrics["provenance"]
+    named = app.run_job(cfg, None, mesh=mesh, source=app.source_of(app.SAMPLE_MESH)).metrics["provenance"]
+    assert bare["input"] is None and bare["input_sha256"] is None
+    assert bare["mesh_key"] == named["mesh_key"] and bare["pipeline"] == "carve"
+    assert named["input"] == str(app.SAMPLE_MESH)
+    assert named["input_sha256"] == app.mesh_file_hash(app.SAMPLE_MESH)
+    assert bare["versions"]["numpy"] not in ("", "unknown")

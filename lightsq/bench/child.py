@@ -48,7 +48,7 @@ def _write(path: Path, outcome: dict) -> None:
 def run(run_dir: Path) -> int:
     from omegaconf import OmegaConf
 
-    from lightsq.app import run_job
+    from lightsq.app import run_job, source_of
     from lightsq.errors import LightSQError
     from lightsq.io import load_mesh
 
@@ -59,7 +59,7 @@ def run(run_dir: Path) -> int:
         mesh, notes = load_mesh(cfg.input)
         for note in notes:
             log.warning("%s: %s", cfg.input, note)
-        job = run_job(cfg, run_dir, mesh=mesh)
+        job = run_job(cfg, run_dir, mesh=mesh, source=source_of(Path(cfg.input)))
     except LightSQError as err:
         reason = str(err)
     except Exception as err:  # a bug or a library error: one line in the row, all here

@@ -57,6 +57,19 @@ def test_sweep_writes_every_file(sweep):
                 assert (run / name).is_file(), (p, mesh, name)
 
 
+def test_every_runs_metrics_carry_provenance(sweep):
+    import hashlib
+
+    for name, metrics in sweep["first_metrics"].items():
+        prov = metrics["provenance"]
+        mesh = prov["input"]
+        assert mesh.endswith(name.split("/")[-1]), name
+        with open(mesh, "rb") as fh:
+            assert prov["input_sha256"] == hashlib.sha256(fh.read()).hexdigest(), name
+        assert prov["pipeline"] == name.split("/")[1] and prov["mesh_key"], name
+        assert prov["versions"]["lightsq"] and prov["seed"] == 0, name
+
+
 def test_results_have_one_row_per_job_and_the_right_columns(sweep):
     rows = sweep["first_rows"]
     assert sorted((r["mesh"], r["pipeline"]) for r in rows) == sorted(
