@@ -42,6 +42,10 @@ hydra:
   job:
     name: bench
     chdir: false
+  job_logging:
+    handlers:
+      console:
+        level: INFO   # the sweep's own lines (lightsq's config shows warnings only)
   help:
     app_name: lightsq-bench
     template: |

@@ -41,6 +41,12 @@ hydra:
   job:
     name: lightsq
     chdir: false
+  # The console shows warnings only: stage lines come from the progress display on stderr
+  # (on a terminal), the summary on stdout; lightsq.log in the run folder keeps every line.
+  job_logging:
+    handlers:
+      console:
+        level: WARNING
   help:
     app_name: lightsq
     header: |

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import logging
 import platform
+import sys
 import time
 from dataclasses import dataclass
 from importlib import metadata
@@ -16,6 +17,7 @@ from pathlib import Path
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from . import progress
 from .errors import ConfigError, LightSQError
 from .io import load_mesh, load_primitives, mesh_file_hash
 from .io.mesh import SourceFile
@@ -105,8 +107,12 @@ def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
         source = source_of(path)
     source = SourceFile() if source is None else source
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
-    result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source},
-                 cache=cache, passthrough=(LightSQError,))
+    display = progress.terminal_progress(sys.stderr, quiet=bool(cfg.get("quiet", False)))
+    hooks = {} if display is None else {"on_start": display.stage_started,
+                                        "on_event": display.stage_finished}
+    with progress.listening(display):
+        result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source},
+                     cache=cache, passthrough=(LightSQError,), **hooks)
     return result, mesh, source, path
 
 

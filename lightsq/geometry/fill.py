@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from ..progress import report
 from . import superquadric as sq
 from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
@@ -153,6 +154,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     while len(prims) < cfg.max_primitives and len(attempts) < cfg.max_attempts:
         if cfg.max_failures is not None and failures >= cfg.max_failures:
             break
+        report("primitives", len(prims), cfg.max_primitives)
         comp = _next_component(carved, skip, cfg, V)
         if comp is None:
             break

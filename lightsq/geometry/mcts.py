@@ -44,6 +44,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from ..progress import report
 from .convexity import PartHull, box_slices
 from .grid import Grid
 from .slices import Plane
@@ -401,6 +402,7 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
 def _decompose(search: _Search, state, max_depth, iterations, rng, c_ucb):
     """Cut the state's most concave part until every part is done; the final state."""
     while True:
+        report("parts", len(state), search.max_parts)
         key = search.target(state)
         if key is None:
             return state

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 
+from ..progress import chunked
 from .grid import Grid
 
 
@@ -62,4 +63,5 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign_ra
     -------
     sdf : (r, r, r) float32, negative inside
     """
-    return MeshSDF(vertices, faces, sign_rays, seed)(grid.centers()).reshape(grid.shape)
+    sdf = MeshSDF(vertices, faces, sign_rays, seed)
+    return chunked(sdf, grid.centers(), "distance queries").reshape(grid.shape)

@@ -100,6 +100,7 @@ def run(
     targets: Iterable[str] | None = None,
     on_event: Callable[[NodeRecord], None] | None = None,
     passthrough: tuple[type[BaseException], ...] = (),
+    on_start: Callable[[str, int, int], None] | None = None,
 ) -> RunResult:
     """Run ``pipeline`` (or only what ``targets`` need) on ``sources``.
 
@@ -112,6 +113,9 @@ def run(
     A failing stage, or an output that cannot be hashed, raises :class:`StageError`,
     except exceptions that are instances of ``passthrough``, which propagate unchanged.
     Wiring and source problems raise :class:`PipelineError`.
+    ``on_start(name, position, count)`` is called before each node is loaded or run
+    (``position`` counts from 1 over the ``count`` nodes to do), ``on_event(record)``
+    after it: enough for a progress display, which this layer leaves to its caller.
     """
     if targets is not None:
         targets = [targets] if isinstance(targets, str) else list(targets)
@@ -143,7 +147,10 @@ def run(
                 )
 
     records: list[NodeRecord] = []
-    for node in todo.topological_order():
+    order = list(todo.topological_order())
+    for position, node in enumerate(order, start=1):
+        if on_start is not None:
+            on_start(node.name, position, len(order))
         outputs, hashes, record = _run_node(node, artifacts, keys, cache, passthrough)
         for port, a in node.outputs.items():
             artifacts[a] = outputs[port]

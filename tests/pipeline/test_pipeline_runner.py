@@ -280,6 +280,19 @@ def test_events_and_log_lines(tmp_path, caplog):
     assert f"inc: cached (key {r.records[1].key[:12]}…)" in caplog.text
 
 
+def test_each_node_is_announced_before_it_runs_with_its_position():
+    seen = []
+    run(make(), sources(), on_start=lambda name, i, n: seen.append(("start", name, i, n)),
+        on_event=lambda record: seen.append(("end", record.name)))
+    starts = [s for s in seen if s[0] == "start"]
+    assert [s[2:] for s in starts] == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    for name in ("double", "inc", "side", "join"):
+        assert seen.index(("end", name)) == seen.index(next(s for s in starts if s[1] == name)) + 1
+    only = []
+    run(make(), sources(), targets=["a"], on_start=lambda name, i, n: only.append((name, i, n)))
+    assert only == [("double", 1, 1)]
+
+
 def _chain(factor):
     return Pipeline([Node("double", Mul("double", factor), outputs={"y": "a"}),
                      Node("inc", Mul("inc", 1.0), inputs={"x": "a"}, outputs={"y": "b"})],
