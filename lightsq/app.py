@@ -21,6 +21,7 @@ from . import progress
 from .errors import ConfigError, LightSQError
 from .io import load_mesh, load_primitives, mesh_file_hash
 from .io.mesh import SourceFile
+from .io.physics import write_physics
 from .io.render import write_preview
 from .pipeline import Cache, Node, Pipeline, run
 from .primitives import Abstraction
@@ -146,6 +147,11 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None,
     abstraction = Abstraction(frame=frame, primitives=prims)
     if run_dir is not None and "primitives.json" in files:
         abstraction = load_primitives(run_dir / "primitives.json")  # what users will read
+    physics = cfg.get("physics") or {}
+    if run_dir is not None and physics.get("enabled", False):
+        write_physics(run_dir / "physics", abstraction, float(physics.density),
+                      name=Path(source.path).stem if source.path else "body",
+                      n_lat=int(physics.n_lat), n_lon=int(physics.n_lon))
     if run_dir is not None and cfg.get("preview", True):
         write_preview(run_dir / "preview.png", mesh, abstraction, title=path.name,
                       method=str(cfg.pipeline.name), renderer="raycast")
