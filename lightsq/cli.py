@@ -1,9 +1,12 @@
 """``lightsq``: abstract one mesh into superquadrics (a Hydra app).
 
-    lightsq input=mesh.glb pipeline=carve hydra.run.dir=outputs/chair
+    lightsq mesh.glb pipeline=carve hydra.run.dir=outputs/chair
+    lightsq input=mesh.glb pipeline=carve            # the same
 
 With no arguments it abstracts the sample mesh shipped inside the package. Hydra stays at
-this edge; the job itself is :func:`lightsq.app.run_job`.
+this edge; the job itself is :func:`lightsq.app.run_job`. The configs are found as the
+package ``lightsq.conf`` (:mod:`lightsq.configs`); ``--config-dir DIR`` adds a folder of
+one's own.
 
 The settings and the run folder are decided before Hydra starts: :func:`main` composes
 the configuration exactly as Hydra will, checks its settings (:mod:`lightsq.settings`),
@@ -28,9 +31,11 @@ from omegaconf.errors import OmegaConfBaseException
 
 from . import runfolder, settings
 from .errors import ConfigError, LightSQError, OutputError
+from .configs import config_dir
+from .overrides import command_line, quote
 
 log = logging.getLogger("lightsq")
-_CONF = str(Path(__file__).resolve().parents[1] / "conf")
+_CONF = str(config_dir())
 
 
 @hydra.main(config_path=_CONF, config_name="config", version_base=None)
@@ -87,6 +92,28 @@ def run_dir(cfg: DictConfig) -> Path:
     return Path(str(value)).absolute()
 
 
+def searchpath_overrides(argv: list[str]) -> list[str]:
+    """``--config-dir DIR`` (``-cd DIR``, ``--config-dir=DIR``) as the override it amounts
+    to, ``hydra.searchpath=[file://DIR]``, so the run folder is claimed for such a run too.
+    """
+    out, dirs, i = [], [], 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in ("--config-dir", "-cd") and i + 1 < len(argv):
+            dirs.append(argv[i + 1])
+            i += 2
+            continue
+        if arg.startswith("--config-dir="):
+            dirs.append(arg.split("=", 1)[1])
+        else:
+            out.append(arg)
+        i += 1
+    if dirs:
+        paths = ",".join(quote("file://" + str(Path(d).expanduser().absolute())) for d in dirs)
+        out.append(f"hydra.searchpath=[{paths}]")
+    return out
+
+
 def _one_line(err: Exception) -> str:
     return " ".join(line.strip() for line in str(err).splitlines() if line.strip())
 
@@ -98,6 +125,7 @@ def main() -> None:
         from .viewer.cli import main as view_main
 
         raise SystemExit(view_main(argv[1:]))
+    argv = searchpath_overrides(command_line(argv))  # a leading mesh path, physics=true
     if any(arg.startswith("-") for arg in argv):
         _app()  # Hydra's own flags (--help, --cfg, --multirun, ...): Hydra decides
         return
@@ -110,7 +138,7 @@ def main() -> None:
     except LightSQError as err:
         print(f"lightsq: error: {err}", file=sys.stderr)
         raise SystemExit(1) from None
-    sys.argv = [sys.argv[0], *argv, "++hydra.run.dir=" + runfolder.hydra_quote(str(folder))]
+    sys.argv = [sys.argv[0], *argv, "++hydra.run.dir=" + quote(str(folder))]
     try:
         _app()
     finally:

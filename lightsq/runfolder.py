@@ -122,13 +122,3 @@ def _record_run_dir(folder: Path, target: Path) -> None:
         OmegaConf.update(cfg, "hydra.overrides.hydra",
                          [o for o in overrides if folder.name not in o], merge=False)
     OmegaConf.save(cfg, path)
-
-
-def hydra_quote(value: str) -> str:
-    """``value`` as a single-quoted Hydra override value that reads back verbatim.
-
-    Inside Hydra's quoted strings a backslash escapes only a quote or the end of the
-    string, and ``${`` starts an interpolation: those three are escaped, nothing else.
-    """
-    return "'" + re.sub(r"(\\*)('|\$\{|$)",
-                        lambda m: m[1] * 2 + ("\\" + m[2] if m[2] else ""), value) + "'"

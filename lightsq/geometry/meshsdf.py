@@ -29,7 +29,9 @@ import numpy as np
 import open3d as o3d
 from scipy import ndimage
 
+from ..progress import chunked
 from .grid import Grid
+
 
 def normalization(vertices: np.ndarray, grid: Grid, margin_voxels: float):
     """Centre and scale mapping the mesh into the grid: ``p = (x - center) / scale``.
@@ -248,7 +250,7 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     idx = np.argwhere(near)
     pts = grid.point_of(idx)
     cps = np.zeros(grid.shape + (3,))
-    cps[near] = sdf_at.closest(pts)
+    cps[near] = chunked(sdf_at.closest, pts, "distance queries")
     inside = np.zeros(grid.shape, dtype=bool)
     inside[near] = sdf_at.inside(pts)
     if near.all():
@@ -263,7 +265,7 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         cps[far] = cps[nearest]
         # Depths inside size the inscribed spheres of the fill and the pruning: exact.
         deep = far & inside
-        cps[deep] = sdf_at.closest(grid.point_of(np.argwhere(deep)))
+        cps[deep] = chunked(sdf_at.closest, grid.point_of(np.argwhere(deep)), "depth queries")
     dist = np.linalg.norm(grid.centers().reshape(grid.shape + (3,)) - cps, axis=3)
     return np.where(inside, -dist, dist).astype(np.float32), sdf_at.sign_used
 
