@@ -149,31 +149,13 @@ def boundary(mask: np.ndarray) -> np.ndarray:
     return mask & ~inner
 
 
-def _extremes(mask: np.ndarray, axis: int) -> np.ndarray:
-    """Mask of the first and last part voxel on every line along ``axis``."""
-    n = mask.shape[axis]
-    has = mask.any(axis=axis)
-    first = np.argmax(mask, axis=axis)
-    last = n - 1 - np.argmax(np.flip(mask, axis=axis), axis=axis)
-    out = np.zeros(mask.shape, bool)
-    idx = np.nonzero(has)
-    for end in (first, last):
-        full = list(idx)
-        full.insert(axis, end[idx])
-        out[tuple(full)] = True
-    return out
-
-
 def _hull_candidates(mask: np.ndarray) -> np.ndarray:
     """Voxels extreme on their x-, y- and z-lines: a superset of the hull vertices, ``(m, 3)``.
 
     A hull vertex of a lattice set is extreme along every line through it, in particular
     along the three axis-parallel ones.
     """
-    ext = _extremes(mask, 2)
-    ext &= _extremes(mask, 1)
-    ext &= _extremes(mask, 0)
-    return np.argwhere(ext)
+    return hullkernels.line_extremes(np.ascontiguousarray(mask, dtype=np.bool_))
 
 
 def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
@@ -192,12 +174,11 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
         hull = ConvexHull(pts)
     except (QhullError, ValueError):
         return None
-    eq = np.unique(np.round(hull.equations, 9), axis=0)       # coplanar triangles share a plane
+    # Coplanar triangles repeat a plane; the bounds are a min/max, so repeats cost nothing.
+    eq = np.round(hull.equations, 9)
     X, Y, Z = mask.shape
     # facet a x + b y + c z + d <= 0:  z <= or >= (-d - a x - b y) / c  (sign of c)
-    lo, hi = hullkernels.column_bounds(np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
-    zz = np.arange(Z)
-    return (zz >= lo[..., None]) & (zz <= hi[..., None])
+    return hullkernels.lattice_in_planes(np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
 
 
 def box_slices(lo, shape) -> tuple[slice, ...]:

@@ -1,8 +1,7 @@
-"""Compiled kernel of the lattice-hull count (:func:`lightsq.geometry.convexity._hull_mask`).
-
-For every column ``(x, y)`` of a part's box, the z-range inside all facet planes of the
-hull: the same arithmetic as the array formulation, without its ``(X, Y, facets)``
-temporaries (the convex split builds thousands of hulls).
+"""Compiled kernels of the lattice hull (:mod:`lightsq.geometry.convexity`): the hull
+candidates of a part and, for every column ``(x, y)`` of its box, the z-range inside all
+facet planes. The convex split builds thousands of hulls; these loops replace array
+formulations with ``(X, Y, facets)`` and per-axis temporaries.
 """
 
 from __future__ import annotations
@@ -14,14 +13,14 @@ from numba import njit
 
 
 @njit(cache=True)
-def column_bounds(eq, X, Y, Z, eps, tol):
-    """Inclusive z-ranges ``(lo, hi)``, ``(X, Y)`` int64 each, inside the planes ``eq``.
+def lattice_in_planes(eq, X, Y, Z, eps, tol):
+    """``(X, Y, Z)`` bool: the lattice points of the box inside all planes ``eq``.
 
-    ``eq`` rows are ``(a, b, c, d)`` with ``a x + b y + c z + d <= 0`` inside. An empty
-    column has ``hi < lo``.
+    ``eq`` rows are ``(a, b, c, d)`` with ``a x + b y + c z + d <= 0`` inside (``tol``
+    of slack). Column by column: each plane bounds ``z`` from above (``c > eps``) or below
+    (``c < -eps``), or, vertical, keeps or empties the whole column.
     """
-    lo = np.zeros((X, Y), np.int64)
-    hi = np.empty((X, Y), np.int64)
+    out = np.zeros((X, Y, Z), np.bool_)
     for x in range(X):
         for y in range(Y):
             zlo, zhi = 0.0, Z - 1.0
@@ -34,6 +33,69 @@ def column_bounds(eq, X, Y, Z, eps, tol):
                     zlo = max(zlo, -(a / c) * x - (b / c) * y - (d - tol) / c)
                 elif a * x + b * y + d > tol:
                     empty = True
-            lo[x, y] = math.ceil(zlo - 1e-7)
-            hi[x, y] = -1 if empty else math.floor(zhi + 1e-7)
-    return lo, hi
+            if empty:
+                continue
+            for z in range(max(math.ceil(zlo - 1e-7), 0), min(math.floor(zhi + 1e-7), Z - 1) + 1):
+                out[x, y, z] = True
+    return out
+
+
+@njit(cache=True)
+def line_extremes(mask):
+    """Voxels that are the first or last of the part on each of their x-, y- and z-lines.
+
+    Returns their indices ``(m, 3)`` int64 in C order.
+    """
+    X, Y, Z = mask.shape
+    count = np.zeros((X, Y, Z), np.uint8)
+    for x in range(X):
+        for y in range(Y):
+            first, last = -1, -1
+            for z in range(Z):
+                if mask[x, y, z]:
+                    if first < 0:
+                        first = z
+                    last = z
+            if first >= 0:
+                count[x, y, first] += 1
+                if last != first:
+                    count[x, y, last] += 1
+    for x in range(X):
+        for z in range(Z):
+            first, last = -1, -1
+            for y in range(Y):
+                if mask[x, y, z]:
+                    if first < 0:
+                        first = y
+                    last = y
+            if first >= 0:
+                count[x, first, z] += 2
+                if last != first:
+                    count[x, last, z] += 2
+    for y in range(Y):
+        for z in range(Z):
+            first, last = -1, -1
+            for x in range(X):
+                if mask[x, y, z]:
+                    if first < 0:
+                        first = x
+                    last = x
+            if first >= 0:
+                count[first, y, z] += 4
+                if last != first:
+                    count[last, y, z] += 4
+    m = 0
+    for x in range(X):
+        for y in range(Y):
+            for z in range(Z):
+                if count[x, y, z] == 7:
+                    m += 1
+    out = np.empty((m, 3), np.int64)
+    m = 0
+    for x in range(X):
+        for y in range(Y):
+            for z in range(Z):
+                if count[x, y, z] == 7:
+                    out[m, 0], out[m, 1], out[m, 2] = x, y, z
+                    m += 1
+    return out

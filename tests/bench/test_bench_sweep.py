@@ -140,7 +140,9 @@ def test_summary_is_table_1_with_the_best_values_bold(sweep):
             bold = best is not None and math.isclose(float(shown[p]), best)
             assert table[p][j] == (f"**{shown[p]}**" if bold else shown[p]), (key, p, table[p][j])
     assert table["carve"][-1] == "2/3" and table["mps"][-1] == "2/3"
-    assert re.search(r"Wall time [\d.]+ s, [\d.]+ meshes per hour \(joblib launcher, \d+ workers\)", summary)
+    # The duration reads "12.3 s" or, on a loaded machine, "1 min 02 s".
+    assert re.search(r"Wall time (\d+ min \d\d s|[\d.]+ s), [\d.]+ meshes per hour "
+                     r"\(joblib launcher, \d+ workers\)", summary)
 
 
 def test_contact_sheet_has_a_row_per_mesh_and_a_column_per_pipeline(sweep):
