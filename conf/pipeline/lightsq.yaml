@@ -1,6 +1,7 @@
 # @package _global_
 # The full Light-SQ pipeline: structure-aware split and merge, block -> regrow -> fill,
-# residual pruning, multiscale refinement of chosen primitives.
+# residual pruning, joint refinement of all primitives, multiscale refinement of chosen
+# primitives.
 defaults:
   - /stage/voxelize: open3d
   - /stage/slice_planes: saliency
@@ -10,6 +11,7 @@ defaults:
   - /stage/regrow: default
   - /stage/fill: carving_resume
   - /stage/prune: residual
+  - /stage/refine_joint: lm
   - /stage/multiscale: grid_split
   - /stage/export: default
   - /stage/reference: default
@@ -30,7 +32,11 @@ pipeline:
       outputs: {primitives: filled_primitives}
     - name: prune
       outputs: {primitives: pruned_primitives}
-    - {name: multiscale}
+    - name: refine_joint
+      inputs: {primitives: pruned_primitives}
+      outputs: {primitives: joint_primitives}
+    - name: multiscale
+      inputs: {pruned_primitives: joint_primitives}
     - {name: export}
     - {name: reference}
     - {name: evaluate}

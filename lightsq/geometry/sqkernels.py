@@ -47,15 +47,21 @@ def _terms(px, py, pz, e1, e2, lax, lay, laz):
     return l0, l1, l2, A, B, C, Q, T, L, norm
 
 
+@njit(cache=True, inline="always")
+def point_radial_sdf(x, y, z, e1, e2, log_a, R, t):
+    """Radial SDF (Eq. 4) of one world point."""
+    px, py, pz = _local(x, y, z, R, t)
+    L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8:]
+    return norm - norm * math.exp(-0.5 * e1 * L)
+
+
 @njit(cache=True)
 def radial_sdf(points, e1, e2, log_a, R, t):
     """Radial SDF (Eq. 4) of world points ``(n, 3)`` -> ``(n,)`` float64."""
     n = points.shape[0]
     out = np.empty(n)
     for i in range(n):
-        px, py, pz = _local(points[i, 0], points[i, 1], points[i, 2], R, t)
-        _, _, _, _, _, _, _, _, L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])
-        out[i] = norm - norm * math.exp(-0.5 * e1 * L)
+        out[i] = point_radial_sdf(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t)
     return out
 
 
@@ -138,9 +144,7 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
             y = -1.0 + voxel * (j + 0.5)
             for k in range(lo[2], hi[2]):
                 z = -1.0 + voxel * (k + 0.5)
-                px, py, pz = _local(x, y, z, R, t)
-                L, norm = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8:]
-                d = norm - norm * math.exp(-0.5 * e1 * L)
+                d = point_radial_sdf(x, y, z, e1, e2, log_a, R, t)
                 if abs(d) < width:
                     pts[m, 0], pts[m, 1], pts[m, 2] = x, y, z
                     phi[m] = d

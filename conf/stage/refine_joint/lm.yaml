@@ -1,0 +1,9 @@
+# Joint refinement after pruning: every primitive moved at once against the uncarved SDF,
+# the union's distance the minimum of the radial distances (Eq. 4), with a penalty where
+# two primitives overlap (see lightsq/geometry/joint.py).
+_target_: lightsq.stages.refine.JointRefine
+iterations: 8        # Gauss-Newton steps of all primitives at once (0: pass through)
+overlap_weight: 10.0 # lambda: weight of the overlap residual against the TSDF matching
+tau_start: 2.0       # truncation, voxels, annealed down to ...
+tau_end: 1.0         # ... this
+band: 2.0            # residual voxels: the interior and sdf < band * tau outside

@@ -1,0 +1,176 @@
+"""Joint refinement: every primitive moved at once against the shape's SDF, with a penalty
+on overlap.
+
+The block-regrow-fill sequence fits each primitive to an SDF carved by the ones before
+it (Eq. 6), so a primitive stops short of its neighbours (the carving's clearance) and
+never returns to regions it gave up. This pass refits all of them together. The union of
+the primitives has the radial distance ``phi_U(x) = min_i phi_i(x)`` (Eq. 4 per
+primitive) and the residuals over the voxels near the surface or inside it are
+
+* **fit**: ``clip(phi_U, -tau, tau) - clip(sdf, -tau, tau)``, the TSDF matching of §3.1
+  for the union (unweighted: an uncovered interior voxel and a covered exterior one cost
+  the same, as they do in the voxel IoU);
+* **overlap**: ``sqrt(lambda) * phi_(2)(x)`` where the second-smallest radial distance
+  ``phi_(2)`` is negative, i.e. ``x`` is inside two primitives: it pushes the shallower
+  one out.
+
+Each residual depends on one primitive only (the minimiser, or the second one), so the
+Gauss-Newton matrix is block diagonal given who is nearest: every iteration recomputes
+the two smallest distances at every voxel, then takes one damped step of all primitives
+at once with a common damping, accepted only if the total cost falls. The truncation is
+annealed from ``tau_start`` to ``tau_end`` voxels, as in the single fit
+(:mod:`lightsq.geometry.fit`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from . import sqkernels
+from .fit import SQState, box_of
+from .grid import Grid
+
+
+@dataclass(frozen=True)
+class JointConfig:
+    """Settings of the joint refinement."""
+
+    iterations: int = 8
+    overlap_weight: float = 10.0  # lambda: the overlap penalty's weight
+    tau_start: float = 2.0        # truncation, in voxels, annealed down to ...
+    tau_end: float = 1.0          # ... this
+    band: float = 2.0             # residual voxels: sdf or phi_U below band * tau
+    min_scale: float = 0.5        # in voxels
+    max_scale: float = 2.0        # in units of the normalized cube's half-size
+
+
+@njit(cache=True)
+def _two_nearest(points, E, LA, Rs, Ts, lo, hi):
+    """The smallest and second-smallest radial distance at each point, and whose.
+
+    Primitive ``k`` is evaluated only at points inside its grown bounding box
+    ``[lo[k], hi[k]]``; elsewhere its distance counts as ``+inf``.
+    """
+    n, m = points.shape[0], E.shape[0]
+    d1 = np.full(n, np.inf)
+    d2 = np.full(n, np.inf)
+    a1 = np.full(n, -1, np.int64)
+    a2 = np.full(n, -1, np.int64)
+    for i in range(n):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        for k in range(m):
+            if (x < lo[k, 0] or x > hi[k, 0] or y < lo[k, 1] or y > hi[k, 1]
+                    or z < lo[k, 2] or z > hi[k, 2]):
+                continue
+            d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
+            if d < d1[i]:
+                d2[i], a2[i] = d1[i], a1[i]
+                d1[i], a1[i] = d, k
+            elif d < d2[i]:
+                d2[i], a2[i] = d, k
+    return d1, a1, d2, a2
+
+
+class _Union:
+    """The primitives' parameters as arrays, for the compiled nearest-two query."""
+
+    def __init__(self, states: list[SQState], pad: float):
+        self.states = states
+        self.E = np.array([s.eps for s in states], dtype=np.float64)
+        self.LA = np.array([s.log_a for s in states], dtype=np.float64)
+        self.Rs = np.array([s.R for s in states], dtype=np.float64)
+        self.Ts = np.array([s.t for s in states], dtype=np.float64)
+        boxes = [box_of(s, pad) for s in states]
+        self.lo = np.array([b[0] for b in boxes], dtype=np.float64)
+        self.hi = np.array([b[1] for b in boxes], dtype=np.float64)
+
+    def nearest(self, points):
+        return _two_nearest(points, self.E, self.LA, self.Rs, self.Ts, self.lo, self.hi)
+
+
+def _cost(d1, d2, target, tau, lam):
+    fit = np.clip(np.minimum(d1, 1e9), -tau, tau) - target
+    over = np.where(d2 < 0.0, d2, 0.0)
+    return float(np.sum(fit * fit) + lam * np.sum(over * over))
+
+
+def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid,
+                 cfg: JointConfig) -> list[SQState]:
+    """Refine all primitives together (module docstring).
+
+    Parameters
+    ----------
+    states : list of SQState
+        The primitives, in the normalized frame.
+    sdf : (r, r, r) float
+        The shape's full SDF on ``grid`` (uncarved).
+    grid : Grid
+    cfg : JointConfig
+
+    Returns
+    -------
+    list of SQState, in the same order (a primitive no residual touches is unchanged).
+    """
+    if not states or cfg.iterations <= 0:
+        return list(states)
+    V = grid.voxel
+    lo_log, hi_log = math.log(cfg.min_scale * V), math.log(cfg.max_scale)
+    sdf = np.asarray(sdf, dtype=np.float64)
+    reach = cfg.band * cfg.tau_start * V
+    idx = np.argwhere(sdf < reach)          # the interior and an outer band
+    points = grid.point_of(idx)
+    values = sdf[tuple(idx.T)]
+    states = [s.copy() for s in states]
+    n = cfg.iterations
+    lam = float(cfg.overlap_weight)
+    mu = 1e-2
+    for it in range(n):
+        frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
+        tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
+        target = np.clip(values, -tau, tau)
+        union = _Union(states, cfg.band * tau + V)
+        d1, a1, d2, a2 = union.nearest(points)
+        cost0 = _cost(d1, d2, target, tau, lam)
+        steps = [_step_system(states[k], points, d1, a1, d2, a2, target, tau, lam, k)
+                 for k in range(len(states))]
+        for _ in range(4):
+            trial = [s if sys is None else s.stepped(_solve(sys, mu), lo_log, hi_log)
+                     for s, sys in zip(states, steps)]
+            t1, _, t2, _ = _Union(trial, cfg.band * tau + V).nearest(points)
+            if _cost(t1, t2, target, tau, lam) < cost0:
+                states, mu = trial, max(mu / 3.0, 1e-6)
+                break
+            mu *= 4.0
+    return states
+
+
+def _step_system(state, points, d1, a1, d2, a2, target, tau, lam, k):
+    """Gauss-Newton system ``(H, g)`` of primitive ``k``'s residuals, or None."""
+    fit = (a1 == k) & (np.abs(d1) < tau)
+    over = (a2 == k) & (d2 < 0.0)
+    if np.count_nonzero(fit) + np.count_nonzero(over) < 11:
+        return None
+    args = state.kernel_args()
+    res = np.clip(d1[fit], -tau, tau) - target[fit]
+    H, g, _ = sqkernels.normal_equations(points[fit], *args, d1[fit], res,
+                                         np.ones(len(res)), tau)
+    if over.any():
+        phi2 = d2[over]
+        H2, g2, _ = sqkernels.normal_equations(points[over], *args, phi2, phi2,
+                                               np.full(len(phi2), lam), np.inf)
+        H, g = H + H2, g + g2
+    return H, g
+
+
+def _solve(system, mu):
+    H, g = system
+    diag = np.diag(H).copy()
+    diag[diag <= 0] = 1e-12
+    try:
+        return -np.linalg.solve(H + mu * np.diag(diag), g)
+    except np.linalg.LinAlgError:
+        return np.zeros(11)

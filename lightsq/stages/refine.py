@@ -1,0 +1,46 @@
+"""refine_joint: all primitives refitted together against the uncarved SDF (after prune)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ..geometry.fit import SQState
+from ..geometry.joint import JointConfig, refine_joint
+from ..pipeline import Stage
+from ..primitives import Primitive
+from . import keys
+
+
+@dataclass(frozen=True)
+class JointRefine(Stage):
+    """Move every primitive at once to cover what the carving left, with an overlap
+    penalty (:mod:`lightsq.geometry.joint`). ``iterations=0`` passes them through."""
+
+    inputs = (keys.PRIMITIVES, keys.SDF, keys.GRID)
+    outputs = (keys.PRIMITIVES,)
+    version = 1
+
+    iterations: int = 8
+    overlap_weight: float = 10.0
+    tau_start: float = 2.0
+    tau_end: float = 1.0
+    band: float = 2.0
+
+    def __call__(self, primitives, sdf, grid):
+        cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
+                          self.band)
+        states = [SQState(p.eps.copy(), np.log(p.a), p.R.copy(), p.t.copy()) for p in primitives]
+        with threadpool_limits(1):
+            refined = refine_joint(states, np.asarray(sdf), grid, cfg)
+        out = tuple(dataclasses.replace(p, **_fields(s)) for p, s in zip(primitives, refined))
+        return {"primitives": out}
+
+
+def _fields(state: SQState) -> dict:
+    made = Primitive.make(0, state.eps, np.exp(state.log_a), state.R, state.t)
+    return {"shape": made.shape, "scale": made.scale, "rotation": made.rotation,
+            "translation": made.translation}
