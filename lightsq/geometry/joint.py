@@ -12,7 +12,11 @@ primitive) and the residuals over the voxels near the surface or inside it are
   the same, as they do in the voxel IoU);
 * **overlap**: ``sqrt(lambda) * phi_(2)(x)`` where the second-smallest radial distance
   ``phi_(2)`` is negative, i.e. ``x`` is inside two primitives: it pushes the shallower
-  one out.
+  one out;
+* **structure** (given the convex split's parts and each structural primitive's part):
+  ``sqrt(lambda) * phi_(1)(x)`` where a block or regrow primitive would newly cover a
+  voxel of another part, so the refinement fills gaps without moving a part's
+  primitive across the split's cuts (a hat grown into the head below it).
 
 Each residual depends on one primitive only (the minimiser, or the second one), so the
 Gauss-Newton matrix is block diagonal given who is nearest: every iteration recomputes
@@ -44,6 +48,7 @@ class JointConfig:
     tau_start: float = 2.0        # truncation, in voxels, annealed down to ...
     tau_end: float = 1.0          # ... this
     band: float = 2.0             # residual voxels: sdf or phi_U below band * tau
+    move_structural: bool = True  # False: block and regrow primitives stay as they are
     min_scale: float = 0.5        # in voxels
     max_scale: float = 2.0        # in units of the normalized cube's half-size
 
@@ -92,14 +97,48 @@ class _Union:
         return _two_nearest(points, self.E, self.LA, self.Rs, self.Ts, self.lo, self.hi)
 
 
-def _cost(d1, d2, target, tau, lam):
+def _foreign(parts, structural, idx, d1, a1):
+    """``foreign(k) -> (n,) bool``: voxels a structural primitive ``k`` must not newly
+    cover (of another part, not inside it at the start); None without parts."""
+    if parts is None or structural is None or not any(structural):
+        return None
+    label = np.asarray(parts)[tuple(idx.T)]
+    start = np.where(d1 < 0.0, a1, -1)
+    home = {}
+    for k, is_structural in enumerate(structural):
+        mine = label[(start == k) & (label >= 0)]
+        if is_structural and len(mine):
+            home[k] = int(np.bincount(mine).argmax())
+
+    def foreign(k):
+        if k not in home:
+            return None
+        return (label >= 0) & (label != home[k]) & (start != k)
+    return foreign
+
+
+def _trespass(d1, a1, foreign):
+    """``(n,)`` bool: voxels whose nearest primitive covers them although foreign to it."""
+    out = np.zeros(len(d1), bool)
+    if foreign is None:
+        return out
+    for k in np.unique(a1[d1 < 0.0]):
+        f = foreign(int(k))
+        if f is not None:
+            out |= (a1 == k) & (d1 < 0.0) & f
+    return out
+
+
+def _cost(d1, a1, d2, target, tau, lam, foreign=None):
     fit = np.clip(np.minimum(d1, 1e9), -tau, tau) - target
     over = np.where(d2 < 0.0, d2, 0.0)
-    return float(np.sum(fit * fit) + lam * np.sum(over * over))
+    cross = np.where(_trespass(d1, a1, foreign), d1, 0.0)
+    return float(np.sum(fit * fit) + lam * (np.sum(over * over) + np.sum(cross * cross)))
 
 
-def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid,
-                 cfg: JointConfig) -> list[SQState]:
+def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointConfig,
+                 parts: np.ndarray | None = None,
+                 structural: list[bool] | None = None) -> list[SQState]:
     """Refine all primitives together (module docstring).
 
     Parameters
@@ -110,6 +149,12 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid,
         The shape's full SDF on ``grid`` (uncarved).
     grid : Grid
     cfg : JointConfig
+    parts : (r, r, r) int, optional
+        Part label per voxel (-1 outside); with ``structural``, the structure residual.
+    structural : list of bool, optional
+        Which primitives belong to one part (block, regrow): their part is the one most
+        of their voxels are in at the start; ``cfg.move_structural=False`` keeps them
+        fixed (they still count in the union and the overlaps).
 
     Returns
     -------
@@ -125,6 +170,10 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid,
     points = grid.point_of(idx)
     values = sdf[tuple(idx.T)]
     states = [s.copy() for s in states]
+    d1, a1, _, _ = _Union(states, V).nearest(points)
+    foreign = _foreign(parts, structural, idx, d1, a1)
+    frozen = [not cfg.move_structural and bool(structural and structural[k])
+              for k in range(len(states))]
     n = cfg.iterations
     lam = float(cfg.overlap_weight)
     mu = 1e-2
@@ -134,24 +183,30 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid,
         target = np.clip(values, -tau, tau)
         union = _Union(states, cfg.band * tau + V)
         d1, a1, d2, a2 = union.nearest(points)
-        cost0 = _cost(d1, d2, target, tau, lam)
-        steps = [_step_system(states[k], points, d1, a1, d2, a2, target, tau, lam, k)
+        cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
+        steps = [None if frozen[k] else
+                 _step_system(states[k], points, d1, a1, d2, a2, target, tau, lam, k, foreign)
                  for k in range(len(states))]
         for _ in range(4):
             trial = [s if sys is None else s.stepped(_solve(sys, mu), lo_log, hi_log)
                      for s, sys in zip(states, steps)]
-            t1, _, t2, _ = _Union(trial, cfg.band * tau + V).nearest(points)
-            if _cost(t1, t2, target, tau, lam) < cost0:
+            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(points)
+            if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
                 states, mu = trial, max(mu / 3.0, 1e-6)
                 break
             mu *= 4.0
     return states
 
 
-def _step_system(state, points, d1, a1, d2, a2, target, tau, lam, k):
+def _step_system(state, points, d1, a1, d2, a2, target, tau, lam, k, foreign=None):
     """Gauss-Newton system ``(H, g)`` of primitive ``k``'s residuals, or None."""
     fit = (a1 == k) & (np.abs(d1) < tau)
     over = (a2 == k) & (d2 < 0.0)
+    mine = None if foreign is None else foreign(k)
+    if mine is not None:
+        cross = (a1 == k) & (d1 < 0.0) & mine
+        over = over | cross
+        d2 = np.where(cross, d1, d2)
     if np.count_nonzero(fit) + np.count_nonzero(over) < 11:
         return None
     args = state.kernel_args()

@@ -1,36 +1,46 @@
 """Signed distance of a triangle mesh on the grid (§3.1, Eq. 1-2).
 
 Exact distances are computed only in a band of voxels around the surface; beyond it the
-distance is that to the closest surface point of the nearest band voxel (closest-point
-propagation through a Euclidean feature transform), which is exact to within a fraction
-of a voxel there and costs a distance transform instead of 10^6 queries against the
-triangles. The band is found without any query: the surface is sampled densely enough
-that every voxel it passes through holds a sample, and those voxels are dilated.
+distance is that to the closest surface point of the nearest band voxel (a Euclidean
+feature transform), improved by a few sweeps in which each voxel takes a neighbour's
+closest point when that one is closer (closest-point propagation). Beyond the band the
+distance is an upper bound, within ~1.5 voxels of the exact one at worst and 0.01 voxel
+on average on real meshes, so any truncation to the band is exact; it costs a distance
+transform instead of 10^6 queries against the triangles, of which those deep inside a
+round shape are the slowest (every triangle is nearly equally far). The band is found
+without any query: the surface is sampled densely enough that every point of it is
+within half a voxel of a sample, and the sampled voxels are dilated.
 
-Inside/outside is decided in the band only, then carried to the voxels outside it: a
-connected region of them that the surface does not cross takes the side most of its
-nearest band voxels are on; where they disagree (the region leaks through a hole in the
-surface) each voxel takes its nearest band voxel's side. The tests for the band:
+Inside/outside is decided in the band, then carried to the voxels beyond: a connected
+region of them that the surface does not cross takes the side most of its nearest band
+voxels are on; where they disagree (the region leaks through a hole in the surface) each
+voxel takes its nearest band voxel's side. The tests (:mod:`lightsq.geometry.meshsign`):
 
-* ``"winding"``: the generalized winding number (libigl's fast winding number) of the
-  mesh with its faces oriented coherently and outwards, ``w > 1/2`` inside. It degrades
-  gracefully where the surface has holes, cracks or unwelded seams: a hole changes ``w``
-  only near the hole.
+* ``"winding"``: the side of the closest point by its angle-weighted pseudonormal (free
+  once the closest point is known, exact on a closed surface), on faces oriented
+  coherently and outwards, and the generalized winding number (``w > 1/2``) where that
+  side is undefined -- a closest point on a hole's rim, a crack, an unwelded seam. A
+  hole changes the answer only near the hole.
 * ``"rays"``: a majority vote of ray-parity tests along ``sign_rays`` random directions
   (Open3D); needs no consistent orientation, but a ray through a hole flips its vote.
-* ``"auto"`` (default): the winding number, unless it is negative (below -1/4) on more
-  than ``AMBIGUOUS_SHARE`` of the band, which no coherently oriented surface gives, holes
-  or not: the faces could not be oriented (a triangle soup), and the ray vote decides.
+* ``"auto"`` (default): ``"winding"``, unless the winding number is negative (below
+  -1/4) on more than ``AMBIGUOUS_SHARE`` of a probe of the first points, which no
+  coherently oriented surface gives, holes or not: the faces could not be oriented (a
+  triangle soup), and the ray vote decides.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import open3d as o3d
+from numba import njit
 from scipy import ndimage
 
-from ..progress import chunked
+from ..progress import report
+from . import meshsign
 from .grid import Grid
+
+_CHUNK = 1 << 16  # points per closest-point query (and progress report)
 
 
 def normalization(vertices: np.ndarray, grid: Grid, margin_voxels: float):
@@ -47,10 +57,12 @@ def normalization(vertices: np.ndarray, grid: Grid, margin_voxels: float):
 
 
 SIGN_METHODS = ("auto", "winding", "rays")
-#: ``sign="auto"`` falls back to the ray vote when more of the band than this has a
+#: ``sign="auto"`` falls back to the ray vote when more of the points than this have a
 #: winding number below -1/4 (none on closed or holed meshes, open scans and overlapping
 #: shells, where it is 0, 1 or 2 away from holes; ~10 % on an unorientable soup).
 AMBIGUOUS_SHARE = 0.02
+#: ``sign="auto"`` judges the winding number on at most this many of the first points.
+_PROBE = 4096
 
 
 class MeshSDF:
@@ -61,8 +73,8 @@ class MeshSDF:
     vertices : (n, 3) float
     faces : (m, 3) int
     sign : {"auto", "winding", "rays"}
-        Inside test (see the module docstring); ``"auto"`` decides on the first call of
-        :meth:`inside` and keeps that choice in :attr:`sign_used`.
+        Inside test (see the module docstring); ``"auto"`` decides on the first query and
+        keeps that choice in :attr:`sign_used`.
     sign_rays : int
         Rays per point for the ray vote (odd).
     """
@@ -81,149 +93,104 @@ class MeshSDF:
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(self.vertices.astype(np.float32), self.faces.astype(np.uint32))
         self._oriented = None
+        self._normals = None
 
-    def closest(self, points: np.ndarray) -> np.ndarray:
-        """``(n, 3)`` points -> ``(n, 3)`` closest points on the triangles."""
-        pts = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32))
-        return self.scene.compute_closest_points(pts)["points"].numpy().astype(np.float64)
-
-    def inside(self, points: np.ndarray) -> np.ndarray:
-        """``(n,)`` bool: the points inside the mesh, by the configured test."""
+    def query(self, points: np.ndarray):
+        """``(n, 3)`` points -> closest points ``(n, 3)`` and inside ``(n,)`` bool."""
         points = np.asarray(points, dtype=np.float64)
-        if self.sign_used != "rays":
-            if self._oriented is None:
-                self._oriented = oriented_outward(self.vertices, self.faces)
-            w = winding_number(self.vertices, self._oriented, points)
-            if self.sign_used is None:
-                self.ambiguous = float(np.mean(w < -0.25))
-                self.sign_used = "winding" if self.ambiguous <= AMBIGUOUS_SHARE else "rays"
-            if self.sign_used == "winding":
-                return w > 0.5
-        pts = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32))
-        return self.scene.compute_occupancy(pts, nsamples=self.sign_rays).numpy() > 0.5
+        hit = self.scene.compute_closest_points(
+            o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32)))
+        closest = hit["points"].numpy().astype(np.float64)
+        if self.sign_used is None or self.sign_used == "winding":
+            self._orient()
+        if self.sign_used is None:
+            probe = points[:: max(1, len(points) // _PROBE)]
+            w = meshsign.winding_number(self.vertices, self._oriented, probe)
+            self.ambiguous = float(np.mean(w < -0.25)) if len(w) else 0.0
+            self.sign_used = "winding" if self.ambiguous <= AMBIGUOUS_SHARE else "rays"
+        if self.sign_used == "rays":
+            occ = self.scene.compute_occupancy(
+                o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32)),
+                nsamples=self.sign_rays).numpy()
+            return closest, occ > 0.5
+        inside, defined = self._normals.side(points, closest,
+                                             hit["primitive_ids"].numpy().astype(np.int64),
+                                             hit["primitive_uvs"].numpy().astype(np.float64))
+        if not defined.all():
+            w = meshsign.winding_number(self.vertices, self._oriented, points[~defined])
+            inside[~defined] = w > 0.5
+        return closest, inside
+
+    def _orient(self):
+        if self._oriented is None:
+            self._oriented = meshsign.oriented_outward(self.vertices, self.faces)
+            self._normals = meshsign.Pseudonormals(self.vertices, self._oriented)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """``(n, 3)`` points -> ``(n,)`` float32 signed distances."""
         points = np.asarray(points, dtype=np.float64)
-        dist = np.linalg.norm(points - self.closest(points), axis=1)
-        return np.where(self.inside(points), -dist, dist).astype(np.float32)
+        closest, inside = self.query(points)
+        dist = np.linalg.norm(points - closest, axis=1)
+        return np.where(inside, -dist, dist).astype(np.float32)
 
 
-def oriented_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Faces turned so that each edge-connected patch is coherent and faces outwards.
+@njit(cache=True)
+def surface_voxels(vertices, faces, spacing, voxel, resolution):
+    """``(r, r, r)`` bool: voxels of the grid holding a point of the triangles, found by
+    sampling each triangle no coarser than ``spacing``.
 
-    Generated meshes are mostly oriented already; exported and merged assets often have
-    patches flipped, which would cancel their winding numbers.
+    A triangle with vertex ``A`` opposite its shortest edge ``BC`` is swept as
+    ``A + s ((B - A) + u (C - B))``, ``s, u`` in ``[0, 1]``: steps in ``s`` move a point by
+    at most the longest edge, steps in ``u`` by at most ``|BC|``, so ``ceil(longest /
+    spacing) x ceil(|BC| / spacing)`` samples keep every surface point within ``spacing``
+    of one, and a sliver costs a line of samples, not a square.
     """
-    import igl  # deferred: only the winding-number sign needs it
-
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    coherent, patch = igl.bfs_orient(faces)[:2]
-    out = igl.orient_outward(np.ascontiguousarray(vertices, dtype=np.float64),
-                             np.ascontiguousarray(coherent, dtype=np.int64),
-                             np.ascontiguousarray(patch, dtype=np.int64).reshape(-1, 1))[0]
-    return np.ascontiguousarray(out, dtype=np.int64)
-
-
-def winding_number(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
-                   max_edge: float = 0.04) -> np.ndarray:
-    """Generalized winding number of a triangle mesh at ``(n, 3)`` points, ``(n,)``.
-
-    About 1 inside and 0 outside a closed, outward-oriented mesh; near a hole it falls
-    smoothly between the two. Barnes-Hut approximation (libigl), exact near the surface.
-    Triangles longer than ``max_edge`` are split first (solid angles add up, so the value
-    is the same): the approximation only pays off for triangles small beside their
-    distance, and a CAD part's long triangles made it ~30x slower.
-    """
-    import igl  # deferred: only the winding-number sign needs it
-
-    vertices, faces = split_long_edges(np.asarray(vertices, dtype=np.float64), faces, max_edge)
-    return np.asarray(igl.fast_winding_number(
-        np.ascontiguousarray(vertices, dtype=np.float64),
-        np.ascontiguousarray(faces, dtype=np.int64),
-        np.ascontiguousarray(points, dtype=np.float64)), dtype=np.float64)
-
-
-def split_long_edges(vertices: np.ndarray, faces: np.ndarray, max_edge: float):
-    """Split every triangle into four at its edge midpoints until no edge exceeds
-    ``max_edge``.
-
-    The result has T-junctions (neighbours are split independently): it is meant for
-    sums over triangles such as the winding number, not as a mesh.
-
-    Returns
-    -------
-    vertices : (n', 3) float64
-    faces : (m', 3) int64
-    """
-    done, todo = [], np.asarray(faces, dtype=np.int64)
-    verts = [np.asarray(vertices, dtype=np.float64)]
-    n = len(verts[0])
-    while len(todo):
-        allv = np.concatenate(verts) if len(verts) > 1 else verts[0]
-        verts = [allv]
-        tri = allv[todo]
-        longest = np.max(np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2), axis=1)
-        long = longest > max_edge
-        done.append(todo[~long])
-        todo, tri = todo[long], tri[long]
-        if not len(todo):
-            break
-        mids = 0.5 * (tri + np.roll(tri, -1, axis=1))  # midpoints of edges 01, 12, 20
-        m = len(todo)
-        ids = n + np.arange(3 * m).reshape(m, 3)
-        verts.append(mids.reshape(-1, 3))
-        n += 3 * m
-        a, b, c = todo[:, 0], todo[:, 1], todo[:, 2]
-        ab, bc, ca = ids[:, 0], ids[:, 1], ids[:, 2]
-        todo = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1),
-                               np.stack([ca, bc, c], 1), np.stack([ab, bc, ca], 1)])
-    return np.concatenate(verts), np.concatenate(done)
-
-
-def surface_samples(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> np.ndarray:
-    """Points on the triangles no farther than ``spacing`` from any point of the surface.
-
-    Each triangle is cut into ``k^2`` similar triangles, ``k = ceil(longest edge /
-    spacing)``, and their corners are the samples; triangles are grouped by ``k`` so the
-    work is vectorised.
-
-    Returns
-    -------
-    points : (s, 3) float64
-    """
-    tri = vertices[faces]
-    edges = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2]], 1)
-    longest = np.sqrt(np.max(np.sum(edges * edges, axis=2), axis=1))
-    ks = np.maximum(np.ceil(longest / spacing), 1).astype(np.int64)
-    out = [vertices]
-    for k in np.unique(ks[ks > 1]):
-        i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
-        keep = i + j <= k
-        bary = np.stack([i[keep], j[keep]], 1).astype(np.float64) / k  # (b, 2)
-        t = tri[ks == k]
-        out.append((t[:, None, 0] + bary[None, :, :1] * (t[:, None, 1] - t[:, None, 0])
-                    + bary[None, :, 1:] * (t[:, None, 2] - t[:, None, 0])).reshape(-1, 3))
-    return np.concatenate(out)
+    band = np.zeros((resolution, resolution, resolution), np.bool_)
+    for f in range(faces.shape[0]):
+        p = vertices[faces[f, 0]]
+        q = vertices[faces[f, 1]]
+        r = vertices[faces[f, 2]]
+        lqr = np.sqrt(np.sum((q - r) ** 2))
+        lpr = np.sqrt(np.sum((p - r) ** 2))
+        lpq = np.sqrt(np.sum((p - q) ** 2))
+        if lqr <= lpr and lqr <= lpq:
+            a, b, c, short = p, q, r, lqr
+        elif lpr <= lpq:
+            a, b, c, short = q, r, p, lpr
+        else:
+            a, b, c, short = r, p, q, lpq
+        ns = max(int(np.ceil(max(lqr, lpr, lpq) / spacing)), 1)
+        nu = max(int(np.ceil(short / spacing)), 1)
+        for i in range(ns + 1):
+            s = i / ns
+            for j in range(nu + 1):
+                u = j / nu
+                x = a[0] + s * ((b[0] - a[0]) + u * (c[0] - b[0]))
+                y = a[1] + s * ((b[1] - a[1]) + u * (c[1] - b[1]))
+                z = a[2] + s * ((b[2] - a[2]) + u * (c[2] - b[2]))
+                ix = int(np.floor((x + 1.0) / voxel))
+                iy = int(np.floor((y + 1.0) / voxel))
+                iz = int(np.floor((z + 1.0) / voxel))
+                if 0 <= ix < resolution and 0 <= iy < resolution and 0 <= iz < resolution:
+                    band[ix, iy, iz] = True
+    return band
 
 
 def surface_band(vertices: np.ndarray, faces: np.ndarray, grid: Grid, width: int) -> np.ndarray:
     """Voxels that may lie within ``width`` voxels of the surface, ``(r, r, r)`` bool.
 
-    Every voxel the surface passes through holds a sample (spacing ``V / 2``); dilating
-    those voxels by ``width + 1`` (a cube) then covers every voxel centre closer than
-    ``width`` voxels to the surface.
+    Every surface point is within ``V / 2`` of a sample (:func:`surface_voxels`), so in
+    a sampled voxel or a neighbour of one; dilating the sampled voxels by ``width + 1``
+    (a cube) then covers every voxel centre closer than ``width`` voxels to the surface.
     """
-    V = grid.voxel
-    idx = np.floor((surface_samples(vertices, faces, 0.5 * V) + 1.0) / V).astype(np.int64)
-    idx = idx[np.all((idx >= 0) & (idx < grid.resolution), axis=1)]
-    band = np.zeros(grid.shape, dtype=bool)
-    band[idx[:, 0], idx[:, 1], idx[:, 2]] = True
-    return ndimage.binary_dilation(band, np.ones((3, 3, 3), bool), iterations=width + 1)
+    hit = surface_voxels(np.ascontiguousarray(vertices, dtype=np.float64),
+                         np.ascontiguousarray(faces, dtype=np.int64), 0.5 * grid.voxel,
+                         grid.voxel, grid.resolution)
+    return ndimage.binary_dilation(hit, np.ones((3, 3, 3), bool), iterations=width + 1)
 
 
 def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: str = "auto",
-                    band: int = 4, sign_rays: int = 3, seed: int = 0):
+                    band: int = 2, sign_rays: int = 3, seed: int = 0, passes: int = 4):
     """Full SDF of a mesh (already in the normalized frame) at the voxel centres.
 
     Parameters
@@ -234,10 +201,12 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     sign : {"auto", "winding", "rays"}
         Inside test in the band (module docstring).
     band : int
-        Voxels within this many voxels of the surface get exact distances (the fit's
-        annealed truncation reaches 4 voxels by default).
+        Voxels within this many voxels of the surface get exact distances; beyond, the
+        propagated ones are within a few hundredths of a voxel on average.
     sign_rays : int
         Rays per voxel for ``sign="rays"``.
+    passes : int
+        Neighbour passes of the closest-point propagation beyond the band.
 
     Returns
     -------
@@ -248,26 +217,74 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     sdf_at = MeshSDF(vertices, faces, sign, sign_rays, seed)
     near = surface_band(sdf_at.vertices, sdf_at.faces, grid, band)
     idx = np.argwhere(near)
-    pts = grid.point_of(idx)
     cps = np.zeros(grid.shape + (3,))
-    cps[near] = chunked(sdf_at.closest, pts, "distance queries")
     inside = np.zeros(grid.shape, dtype=bool)
-    inside[near] = sdf_at.inside(pts)
-    if near.all():
-        far = np.zeros(grid.shape, dtype=bool)
-    else:
+    pts = grid.point_of(idx)
+    closest, side = np.zeros_like(pts), np.zeros(len(pts), bool)
+    for i in range(0, len(pts), _CHUNK):
+        closest[i:i + _CHUNK], side[i:i + _CHUNK] = sdf_at.query(pts[i:i + _CHUNK])
+        report("distance queries", min(i + _CHUNK, len(pts)), len(pts))
+    cps[near], inside[near] = closest, side
+    if not near.all():
         far = ~near
-        # For each far voxel, the nearest band voxel: its closest point and its side.
-        nearest = ndimage.distance_transform_edt(far, return_distances=False,
-                                                 return_indices=True)
-        nearest = tuple(nearest[d][far] for d in range(3))
+        nearest = _nearest_of(far)
         inside[far] = _far_side(far, inside[nearest])
         cps[far] = cps[nearest]
-        # Depths inside size the inscribed spheres of the fill and the pruning: exact.
-        deep = far & inside
-        cps[deep] = chunked(sdf_at.closest, grid.point_of(np.argwhere(deep)), "depth queries")
+        _refine_far(cps, far, grid.voxel, passes)
     dist = np.linalg.norm(grid.centers().reshape(grid.shape + (3,)) - cps, axis=3)
     return np.where(inside, -dist, dist).astype(np.float32), sdf_at.sign_used
+
+
+@njit(cache=True)
+def _refine_far(cps, far, voxel, passes):
+    """Closest-point propagation: each far voxel takes the closest of its own and its six
+    neighbours' surface points, ``passes`` sweeps (in place on ``cps (r, r, r, 3)``).
+
+    The nearest band voxel's closest point is not always the voxel's own (across a
+    medial axis, around a bend); a neighbour's is a real surface point too, so the
+    distance only falls, and stays an upper bound of the exact one.
+    """
+    X, Y, Z = far.shape
+    for _ in range(passes):
+        for i in range(X):
+            x = -1.0 + voxel * (i + 0.5)
+            for j in range(Y):
+                y = -1.0 + voxel * (j + 0.5)
+                for k in range(Z):
+                    if not far[i, j, k]:
+                        continue
+                    z = -1.0 + voxel * (k + 0.5)
+                    best = ((x - cps[i, j, k, 0]) ** 2 + (y - cps[i, j, k, 1]) ** 2
+                            + (z - cps[i, j, k, 2]) ** 2)
+                    for n in range(6):
+                        a, b, c = i, j, k
+                        if n == 0:
+                            a -= 1
+                        elif n == 1:
+                            a += 1
+                        elif n == 2:
+                            b -= 1
+                        elif n == 3:
+                            b += 1
+                        elif n == 4:
+                            c -= 1
+                        else:
+                            c += 1
+                        if a < 0 or a >= X or b < 0 or b >= Y or c < 0 or c >= Z:
+                            continue
+                        d = ((x - cps[a, b, c, 0]) ** 2 + (y - cps[a, b, c, 1]) ** 2
+                             + (z - cps[a, b, c, 2]) ** 2)
+                        if d < best:
+                            best = d
+                            cps[i, j, k, 0] = cps[a, b, c, 0]
+                            cps[i, j, k, 1] = cps[a, b, c, 1]
+                            cps[i, j, k, 2] = cps[a, b, c, 2]
+
+
+def _nearest_of(far: np.ndarray) -> tuple:
+    """Index arrays of the nearest voxel outside ``far`` for each voxel of ``far``."""
+    nearest = ndimage.distance_transform_edt(far, return_distances=False, return_indices=True)
+    return tuple(nearest[d][far] for d in range(3))
 
 
 def _far_side(far: np.ndarray, nearest_inside: np.ndarray, decisive: float = 0.9) -> np.ndarray:

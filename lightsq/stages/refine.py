@@ -18,9 +18,10 @@ from . import keys
 @dataclass(frozen=True)
 class JointRefine(Stage):
     """Move every primitive at once to cover what the carving left, with an overlap
-    penalty (:mod:`lightsq.geometry.joint`). ``iterations=0`` passes them through."""
+    penalty, block and regrow primitives kept within their parts
+    (:mod:`lightsq.geometry.joint`). ``iterations=0`` passes them through."""
 
-    inputs = (keys.PRIMITIVES, keys.SDF, keys.GRID)
+    inputs = (keys.PRIMITIVES, keys.SDF, keys.GRID, keys.MERGED_PARTS)
     outputs = (keys.PRIMITIVES,)
     version = 1
 
@@ -29,13 +30,15 @@ class JointRefine(Stage):
     tau_start: float = 2.0
     tau_end: float = 1.0
     band: float = 2.0
+    move_structural: bool = True
 
-    def __call__(self, primitives, sdf, grid):
+    def __call__(self, primitives, sdf, grid, merged_parts):
         cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
-                          self.band)
+                          self.band, move_structural=self.move_structural)
         states = [SQState(p.eps.copy(), np.log(p.a), p.R.copy(), p.t.copy()) for p in primitives]
         with threadpool_limits(1):
-            refined = refine_joint(states, np.asarray(sdf), grid, cfg)
+            refined = refine_joint(states, np.asarray(sdf), grid, cfg, np.asarray(merged_parts),
+                                   [p.stage in ("block", "regrow") for p in primitives])
         out = tuple(dataclasses.replace(p, **_fields(s)) for p, s in zip(primitives, refined))
         return {"primitives": out}
 

@@ -21,18 +21,18 @@ class Voxelize(Stage):
 
     The mesh is centred on its bounding box and scaled so that its longest half-extent is
     ``1 - margin`` voxels; the TSDF truncation is ``tau = V`` (Eq. 2). Distances are
-    exact within ``band`` voxels of the surface and inside it, and inside/outside comes
-    from ``sign`` (:mod:`lightsq.geometry.meshsdf`).
+    exact within ``band`` voxels of the surface and propagated beyond, and inside/outside
+    comes from ``sign`` (:mod:`lightsq.geometry.meshsdf`).
     """
 
     inputs = (keys.MESH,)
     outputs = (keys.FRAME, keys.GRID, keys.SDF, keys.TSDF)
-    version = 2  # 2: exact distances in the band and inside; winding-number sign
+    version = 2  # 2: exact distances in a band, propagated beyond; winding-number sign
 
     resolution: int = 100
     margin: float = 2.0
     sign: str = "auto"
-    band: int = 4
+    band: int = 2
     sign_rays: int = 3
     seed: int = 0
 

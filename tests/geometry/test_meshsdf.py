@@ -6,7 +6,7 @@ import numpy as np
 import open3d as o3d
 import pytest
 
-from lightsq.geometry import meshsdf
+from lightsq.geometry import meshsdf, meshsign
 from lightsq.geometry.grid import Grid
 
 GRID = Grid(40)
@@ -36,18 +36,19 @@ def _brute(v, f, grid):
     return scene.compute_distance(o3d.core.Tensor(grid.centers().astype(np.float32))).numpy().reshape(grid.shape)
 
 
-def test_sphere_distances_exact_in_band_and_inside():
+def test_sphere_distances_exact_in_the_band_and_close_beyond():
     v, f = _sphere()
     sdf, used = meshsdf.signed_distance(v, f, GRID, band=3)
     assert used == "winding"
     exact = _brute(v, f, GRID)
-    near_or_in = (exact < 3 * GRID.voxel) | (sdf < 0)
-    np.testing.assert_allclose(np.abs(sdf[near_or_in]), exact[near_or_in], atol=1e-5)
-    far = ~near_or_in
-    assert far.any()
-    # Beyond the band, the distance to a real surface point: never below the true one.
-    assert np.all(sdf[far] >= exact[far] - 1e-5)
-    assert np.all(sdf[far] <= exact[far] + 2 * GRID.voxel)
+    near = exact < 3 * GRID.voxel
+    np.testing.assert_allclose(np.abs(sdf[near]), exact[near], atol=1e-5)
+    far = ~near
+    assert far.any() and (far & (sdf < 0)).any()
+    # Beyond the band, the distance to a real surface point: never below the true one,
+    # and the propagation keeps it close.
+    err = np.abs(sdf[far]) - exact[far]
+    assert err.min() >= -1e-5 and err.max() <= 1.5 * GRID.voxel and err.mean() < 0.05 * GRID.voxel
     # and the sign is right everywhere (the sphere is closed).
     radius = np.linalg.norm(GRID.centers(), axis=1).reshape(GRID.shape)
     clear = np.abs(radius - R) > 0.02
@@ -65,14 +66,14 @@ def test_band_covers_every_voxel_within_its_width():
 
 def test_split_long_edges_keeps_the_winding_number():
     v, f = _box()
-    v2, f2 = meshsdf.split_long_edges(v, f, 0.1)
+    v2, f2 = meshsign.split_long_edges(v, f, 0.1)
     tri = v2[f2]
     assert np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max() <= 0.1
     pts = np.random.default_rng(0).uniform(-0.8, 0.8, (300, 3))
     exact = igl.winding_number(v, f, pts)            # direct sum over the 12 triangles
     # Splitting changes nothing but the Barnes-Hut approximation's error (~1e-3).
-    np.testing.assert_allclose(meshsdf.winding_number(v2, f2, pts, max_edge=10.0), exact, atol=1e-2)
-    np.testing.assert_allclose(meshsdf.winding_number(v, f, pts), exact, atol=1e-2)
+    np.testing.assert_allclose(meshsign.winding_number(v2, f2, pts, max_edge=10.0), exact, atol=1e-2)
+    np.testing.assert_allclose(meshsign.winding_number(v, f, pts), exact, atol=1e-2)
 
 
 def _patches_removed(v, f, n_patches, share, seed=0):

@@ -49,7 +49,7 @@ def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_fil
     assert nudged.metrics["N"] == base.metrics["N"] and nudged.metrics["iou"] == base.metrics["iou"]
     moved = _job(path, tmp_path, "stage.prune.t_offcut=50", "stage.prune.t_connector=50",
                  "stage.prune.t_main=50")
-    assert {"prune", "multiscale", "export", "evaluate"} <= (
+    assert {"prune", "refine_joint", "multiscale", "export", "evaluate"} <= (
         set(moved.metrics["seconds"]) - set(moved.metrics["cache_hits"]))
     assert moved.metrics["N"] < base.metrics["N"]
 
@@ -59,7 +59,7 @@ def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, t
     base = _job(path, tmp_path)
     refined = _job(path, tmp_path, "stage.multiscale.targets=[0]")
     upstream = {"voxelize", "slice_planes", "convex_split", "merge", "block", "regrow",
-                "fill", "prune", "reference"}
+                "fill", "prune", "refine_joint", "reference"}
     assert set(refined.metrics["cache_hits"]) == upstream
     before, after = base.abstraction.primitives, refined.abstraction.primitives
     assert [p.stage for p in after].count("multiscale") >= 1
