@@ -48,8 +48,12 @@ def input_path(cfg: DictConfig) -> Path:
     return SAMPLE_MESH if cfg.get("input") in (None, "") else Path(str(cfg.input)).expanduser()
 
 
-def build_pipeline(cfg: DictConfig) -> Pipeline:
-    """Instantiate every node of ``cfg.pipeline.nodes`` from ``cfg.stage.<name>``."""
+def build_pipeline(cfg: DictConfig, given=()) -> Pipeline:
+    """Instantiate every node of ``cfg.pipeline.nodes`` from ``cfg.stage.<name>``.
+
+    ``given`` names artifacts supplied from outside (edited primitives, say) instead of
+    computed: their producers are left out, and so is every node only they needed.
+    """
     nodes = []
     for spec in cfg.pipeline.nodes:
         name = str(spec.name)
@@ -64,7 +68,24 @@ def build_pipeline(cfg: DictConfig) -> Pipeline:
         nodes.append(Node(name, stage,
                           inputs=dict(spec.get("inputs") or {}),
                           outputs=dict(spec.get("outputs") or {})))
-    return Pipeline(nodes, sources=(keys.MESH.name, keys.SOURCE.name))
+    sources = (keys.MESH.name, keys.SOURCE.name, *given)
+    if given:
+        nodes = _needed(nodes, set(sources), (keys.FILES.name, keys.METRICS.name))
+    return Pipeline(nodes, sources=sources)
+
+
+def _needed(nodes: list[Node], sources: set[str], targets) -> list[Node]:
+    """The nodes that ``targets`` need when ``sources`` are given, in their order."""
+    producer = {a: n for n in nodes for a in n.outputs.values()}
+    keep, todo = set(), [a for a in targets if a in producer]
+    while todo:
+        artifact = todo.pop()
+        node = producer.get(artifact)
+        if artifact in sources or node is None or node.name in keep:
+            continue
+        keep.add(node.name)
+        todo += list(node.inputs.values())
+    return [n for n in nodes if n.name in keep]
 
 
 def source_of(path: Path) -> SourceFile:
@@ -91,15 +112,17 @@ def _version(dist: str) -> str:
 
 
 def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
-            source: SourceFile | None = None):
+            source: SourceFile | None = None, given=None):
     """Load the configured input and run the configured pipeline through its cache.
 
     ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; ``source``
     then says which file it was read from (:func:`source_of`; unknown when not given).
-    ``pipeline`` is ``build_pipeline(cfg)`` when given already.
+    ``pipeline`` is ``build_pipeline(cfg)`` when given already. ``given`` maps artifact
+    names to values supplied instead of computed (see :func:`build_pipeline`).
     Returns ``(RunResult, mesh, source, path)``.
     """
-    pipeline = build_pipeline(cfg) if pipeline is None else pipeline
+    given = dict(given or {})
+    pipeline = build_pipeline(cfg, tuple(given)) if pipeline is None else pipeline
     path = input_path(cfg)
     if mesh is None:
         mesh, notes = load_mesh(path)
@@ -112,24 +135,26 @@ def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
     hooks = {} if display is None else {"on_start": display.stage_started,
                                         "on_event": display.stage_finished}
     with progress.listening(display):
-        result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source},
+        result = run(pipeline, {keys.MESH.name: mesh, keys.SOURCE.name: source, **given},
                      cache=cache, passthrough=(LightSQError,), **hooks)
     return result, mesh, source, path
 
 
 def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None,
-            source: SourceFile | None = None) -> JobResult:
+            source: SourceFile | None = None, given=None) -> JobResult:
     """Run the configured pipeline on the configured input and fill ``run_dir``.
 
     ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``, and
-    ``source`` names its file (see :func:`execute`).
+    ``source`` names its file, and ``given`` supplies artifacts instead of computing them
+    (see :func:`execute`).
     ``metrics["wall_seconds"]`` counts loading the mesh and running every stage; building
     the stage graph comes first, off the clock, since its first use in a process imports
     the stage modules, which no later job pays.
     """
-    pipeline = build_pipeline(cfg)
+    given = dict(given or {})
+    pipeline = build_pipeline(cfg, tuple(given))
     started = time.perf_counter()
-    result, mesh, source, path = execute(cfg, mesh, pipeline, source)
+    result, mesh, source, path = execute(cfg, mesh, pipeline, source, given)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}

@@ -123,8 +123,9 @@ def _sort_key(err: jsonschema.ValidationError):
     return tuple((0, p, "") if isinstance(p, int) else (1, 0, str(p)) for p in err.absolute_path)
 
 
-def _problem(doc) -> str | None:
-    """The first problem of a parsed document, or None when it is valid."""
+def document_problem(doc) -> str | None:
+    """The first problem of a parsed document (its JSON path and what is wrong), or None
+    when it is valid."""
     validator = jsonschema.Draft202012Validator(schema())
     errors = sorted(validator.iter_errors(doc), key=_sort_key)
     if errors:
@@ -164,7 +165,7 @@ def loads_primitives(text: str, path="<string>") -> Abstraction:
         raise InputError(path, f"not valid JSON (line {err.lineno}, column {err.colno}: {err.msg})") from None
     except ValueError as err:  # NaN / Infinity, which JSON does not allow
         raise InputError(path, f"not valid JSON ({err})") from None
-    problem = _problem(doc)
+    problem = document_problem(doc)
     if problem:
         raise InputError(path, problem)
     fr = doc["frame"]
