@@ -2,8 +2,9 @@
 
 A run folder is what :func:`lightsq.app.run_job` writes (``primitives.json``,
 ``primitives.glb``, ``parts.glb``, ``primitives.usda``, ``metrics.json``) plus Hydra's
-``.hydra/config.yaml``. The viewer only reads it; a refine writes a *new* folder beside
-it and never touches the old one.
+``.hydra/config.yaml``. The viewer only reads it; a refine (or an edit,
+:mod:`lightsq.viewer.edit`) writes a *new* folder beside it and never touches the old one
+(:mod:`lightsq.viewer.derived`).
 
 Refine
 ------
@@ -12,14 +13,15 @@ and ``cache.dir`` are anchored at the directory the run was started in (Hydra's
 ``hydra.runtime.cwd`` in ``.hydra/hydra.yaml``), ``stage.multiscale.targets`` gets the
 primitive id added, and :func:`lightsq.app.run_job` runs it into the new folder: with the
 cache, everything upstream of multiscale is loaded, not recomputed. Refine is available
-only when the run's pipeline has a ``multiscale`` node.
+only when the run's pipeline has a ``multiscale`` node. An edited run is refined from its
+edited primitives: they are given to multiscale in place of prune's output, with the
+selected id as the only target.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,8 +29,13 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from lightsq.errors import InputError
 from lightsq.geometry import superquadric
+from lightsq.geometry.superquadric import EPS_MAX, EPS_MIN
 from lightsq.io import load_primitives
 from lightsq.io.gltf import GLTFError, parse_glb
+from lightsq.primitives import Abstraction
+
+from . import derived
+from .derived import RunError
 
 log = logging.getLogger("lightsq.viewer")
 
@@ -39,12 +46,8 @@ METRICS = (("N", "N"), ("iou", "voxel IoU"), ("cd", "CD"), ("emd", "EMD"),
            ("overlap_rate", "overlap rate"), ("wall_seconds", "wall seconds"))
 
 
-class RefineError(Exception):
+class RefineError(RunError):
     """A refine that cannot be done; ``status`` is the HTTP answer (400, 409, 501, 500)."""
-
-    def __init__(self, status: int, message: str):
-        self.status = status
-        super().__init__(message)
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,15 @@ class RunFolder:
         cfg = OmegaConf.load(path)
         return cfg if isinstance(cfg, DictConfig) else None
 
+    def given(self) -> dict[str, Abstraction]:
+        """What this run was given instead of computing (see :mod:`lightsq.viewer.derived`)."""
+        return derived.given(self.path)
+
+    def edited(self) -> bool:
+        """Whether this run's primitives were given (an edit), not computed."""
+        cfg = self.config()
+        return cfg is not None and derived.binding(cfg, "export", "primitives") in self.given()
+
     def multiscale(self) -> tuple[bool, str]:
         """Whether Refine can run on this run folder, and why not when it cannot."""
         cfg = self.config()
@@ -135,7 +147,7 @@ class RunFolder:
         metrics = self.metrics()
         available, reason = self.multiscale()
         targets = []
-        if available:
+        if available and not self.edited():
             try:
                 targets = _targets(self.config())
             except RefineError as err:
@@ -153,20 +165,12 @@ class RunFolder:
             "downloads": [{"name": n, "present": n in files} for n in DOWNLOADS],
             "parts": "parts.glb" in files,
             "multiscale": {"available": available, "reason": reason},
+            "parent": derived.parent(self.path),
+            "limits": {"eps": [EPS_MIN, EPS_MAX]},  # what an edit accepts for ε1, ε2
         }
 
 
 # --------------------------------------------------------------------------- refine
-
-
-def _runtime_cwd(run: RunFolder) -> Path:
-    """The directory the run was started in (relative paths in its config are from there)."""
-    hydra = run.path / ".hydra" / "hydra.yaml"
-    if hydra.is_file():
-        cwd = OmegaConf.select(OmegaConf.load(hydra), "hydra.runtime.cwd")
-        if cwd:
-            return Path(str(cwd))
-    return Path.cwd()
 
 
 def target_id(primitives, targets, primitive_id: int) -> int:
@@ -220,35 +224,34 @@ def refine_config(run: RunFolder, primitive_id: int) -> DictConfig:
 
     ``primitive_id`` is an id of the run's ``primitives.json``; in a run that was itself
     refined it is first traced back (:func:`target_id`), so a refinement of a refinement
-    keeps the earlier targets and adds one. Relative ``input`` and ``cache.dir`` become
-    absolute, so the new run folder's own config works from any directory.
+    keeps the earlier targets and adds one. In an edited run it is the only target (its
+    primitives are what multiscale starts from, :func:`refine_inputs`). Relative ``input``
+    and ``cache.dir`` become absolute, so the new run folder's own config works from any
+    directory.
     """
     available, reason = run.multiscale()
     if not available:
         raise RefineError(501, reason)
     cfg = run.config()
-    old = _targets(cfg)
-    target = target_id(run.abstraction().primitives, old, primitive_id)
-    cwd = _runtime_cwd(run)
-    for key in ("input", "cache.dir"):
-        value = OmegaConf.select(cfg, key)
-        if value not in (None, "") and not Path(str(value)).expanduser().is_absolute():
-            OmegaConf.update(cfg, key, str(cwd / str(value)), merge=False)
-    OmegaConf.update(cfg, "stage.multiscale.targets", sorted(set(old) | {target}), merge=False, force_add=True)
+    primitives = run.abstraction().primitives
+    if run.edited():
+        if primitive_id not in [p.id for p in primitives]:
+            raise RefineError(400, f"primitive {primitive_id} does not exist in this run")
+        targets = [primitive_id]
+    else:
+        old = _targets(cfg)
+        targets = sorted(set(old) | {target_id(primitives, old, primitive_id)})
+    cfg = derived.anchored(cfg, run.path)
+    OmegaConf.update(cfg, "stage.multiscale.targets", targets, merge=False, force_add=True)
     return cfg
 
 
-def _new_folder(run: RunFolder, primitive_id: int) -> Path:
-    """Create and return an unused sibling folder ``<run>_refine<id>[_k]``."""
-    base = f"{run.path.name}_refine{primitive_id}"
-    for k in range(1, 1000):
-        path = run.path.parent / (base if k == 1 else f"{base}_{k}")
-        try:
-            path.mkdir()  # atomic: two viewers never share a folder
-        except FileExistsError:
-            continue
-        return path
-    raise RefineError(500, f"no free folder name for {base} beside {run.path}")
+def refine_inputs(run: RunFolder) -> dict[str, Abstraction]:
+    """What a refine of ``run`` is given: an edited run's primitives as multiscale's
+    input; otherwise what the run itself was given."""
+    if run.edited():
+        return {derived.binding(run.config(), "multiscale", "pruned_primitives"): run.abstraction()}
+    return run.given()
 
 
 def refine(run: RunFolder, primitive_id: int, run_job=None, on_folder=None) -> RunFolder:
@@ -260,7 +263,7 @@ def refine(run: RunFolder, primitive_id: int, run_job=None, on_folder=None) -> R
     primitive_id : int
         Must be an id in the run's ``primitives.json`` (the server checks it).
     run_job : callable, optional
-        ``run_job(cfg, run_dir)``; defaults to :func:`lightsq.app.run_job`.
+        ``run_job(cfg, run_dir, given=...)``; defaults to :func:`lightsq.app.run_job`.
     on_folder : callable, optional
         Called with the new folder as soon as it exists (the server removes an unfinished
         one when it is stopped mid-refine).
@@ -268,31 +271,17 @@ def refine(run: RunFolder, primitive_id: int, run_job=None, on_folder=None) -> R
     Raises
     ------
     RefineError
-        501 when multiscale is not available, 500 when the job fails (the new folder is
-        removed).
+        501 when multiscale is not available.
+    RunError
+        500 when the job fails (the new folder is removed).
     """
     cfg = refine_config(run, primitive_id)
+    inputs = refine_inputs(run)
     if run_job is None:
         from lightsq.app import run_job
-    folder = _new_folder(run, primitive_id)
+    folder = derived.new_folder(run.path, f"_refine{primitive_id}")
     if on_folder is not None:
         on_folder(folder)
-    handler = logging.FileHandler(folder / "lightsq.log")
-    handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
-    logger = logging.getLogger("lightsq")
-    logger.addHandler(handler)
-    try:
-        log.info("refining primitive %d of %s into %s", primitive_id, run.path, folder)
-        run_job(cfg, folder)
-        (folder / ".hydra").mkdir()
-        OmegaConf.save(cfg, folder / ".hydra" / "config.yaml")
-        (folder / ".hydra" / "refine.json").write_text(json.dumps(
-            {"from": str(run.path), "primitive_id": primitive_id}, indent=2) + "\n")
-    except Exception as err:
-        logger.removeHandler(handler)
-        handler.close()
-        shutil.rmtree(folder, ignore_errors=True)
-        raise RefineError(500, f"refine of primitive {primitive_id} failed: {err}") from err
-    logger.removeHandler(handler)
-    handler.close()
+    log.info("refining primitive %d of %s into %s", primitive_id, run.path, folder)
+    derived.derive(run.path, cfg, folder, "refine", {"primitive_id": primitive_id}, inputs, run_job)
     return RunFolder(folder)

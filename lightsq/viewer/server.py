@@ -1,4 +1,4 @@
-"""The viewer's HTTP server: a page, its static files, a run folder's files and a refine API.
+"""The viewer's HTTP server: a page, its static files, a run folder's files, refine and edit.
 
 Routes (every other path is 404)::
 
@@ -8,6 +8,8 @@ Routes (every other path is 404)::
     GET  /api/runs/<k>              what the page shows of run k (primitives, metrics, files)
     GET  /runs/<k>/<file>           a file of run k's folder (top-level regular files only)
     POST /api/runs/<k>/refine       {"id": <primitive id>}: multiscale on it, into a new folder
+    POST /api/runs/<k>/edit         {"primitives": [...]}: save them, metrics recomputed, into a
+                                    new folder (see lightsq.viewer.edit)
 
 Security
 --------
@@ -21,7 +23,12 @@ Security
 * Refine: any method but POST gets 405; a body that is not JSON ``{"id": <int>}`` naming
   a primitive of that run gets 400 with a message (so does one over :data:`MAX_BODY`
   bytes or nested deeper than :data:`MAX_DEPTH`, before it is parsed); a run whose
-  pipeline has no multiscale node gets 501; a refine while another runs gets 409.
+  pipeline has no multiscale node gets 501.
+* Edit: the same, with a body ``{"primitives": [...]}`` of at most :data:`MAX_EDIT_BODY`
+  bytes nested at most :data:`MAX_EDIT_DEPTH` deep; primitives that fail validation (the
+  schema, non-finite numbers, ε out of range, a rotation that is not one) get 400 naming
+  the first problem.
+* One refine or edit at a time: another one meanwhile gets 409.
 * Resources: a connection idle for :data:`IDLE_TIMEOUT_S` is closed; at most
   :data:`MAX_THREADS` connections are served at once (more are closed at once); a client
   that goes away mid-answer (broken pipe, reset) is logged at debug level, without a
@@ -43,7 +50,10 @@ from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
 from . import runs as runs_mod
-from .runs import RefineError, RunFolder
+from . import derived
+from .edit import edit as save_edit
+from .derived import RunError
+from .runs import RunFolder
 
 log = logging.getLogger("lightsq.viewer")
 
@@ -52,6 +62,10 @@ LOCAL_HOSTS = ("localhost", "127.0.0.1", "::1")
 MAX_BODY = 4096
 #: Deepest bracket nesting a refine body may have (``{"id": 3}`` has 1).
 MAX_DEPTH = 4
+#: Largest edit body: about 3,000 primitives written as the page writes them.
+MAX_EDIT_BODY = 1 << 20
+#: Deepest nesting of an edit body (a rotation's rows sit at 5).
+MAX_EDIT_DEPTH = 5
 #: Seconds a connection may stay silent before it is closed.
 IDLE_TIMEOUT_S = 30.0
 #: Most connections served at once.
@@ -62,7 +76,7 @@ _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=
           ".log": "text/plain; charset=utf-8", ".txt": "text/plain; charset=utf-8",
           ".md": "text/plain; charset=utf-8", ".png": "image/png", ".svg": "image/svg+xml"}
 _RUN_FILE = re.compile(r"^/runs/(\d{1,6})/([^/]+)$")
-_RUN_API = re.compile(r"^/api/runs/(\d{1,6})(/refine)?$")
+_RUN_API = re.compile(r"^/api/runs/(\d{1,6})(?:/(refine|edit))?$")
 
 
 def _static_table() -> dict[str, Path]:
@@ -78,14 +92,16 @@ def _import_map_hash(index: bytes) -> str:
 
 
 class Viewer:
-    """The state of one viewer session: its runs and the refine lock."""
+    """The state of one viewer session: its runs and the lock that lets one refine or
+    edit run at a time."""
 
-    def __init__(self, run: RunFolder, refine=None):
+    def __init__(self, run: RunFolder, refine=None, edit=None):
         self.runs: list[RunFolder] = [run]
         self.static = _static_table()
         self.refine_fn = refine or runs_mod.refine
-        self.refining = threading.Lock()
-        self.in_flight: Path | None = None  # the folder a running refine is filling
+        self.edit_fn = edit or save_edit
+        self.busy = threading.Lock()
+        self.in_flight: Path | None = None  # the folder a running refine or edit is filling
         self._runs_lock = threading.Lock()
         index = self.static["index.html"].read_bytes()
         self.csp = ("default-src 'self'; script-src 'self' " + _import_map_hash(index) +
@@ -102,26 +118,31 @@ class Viewer:
             return len(self.runs) - 1
 
     def summary(self) -> dict:
+        """The runs, each with the index of the run it was made from (``parent``, or
+        ``None``) when that run is in this session too."""
         with self._runs_lock:
-            items = [{"index": i, "name": r.path.name} for i, r in enumerate(self.runs)]
+            runs = list(self.runs)
+        index = {str(r.path): i for i, r in enumerate(runs)}
+        items = [{"index": i, "name": r.path.name, "parent": index.get(derived.parent(r.path))}
+                 for i, r in enumerate(runs)]
         return {"runs": items, "current": len(items) - 1}
 
-    def refine(self, k: int, primitive_id: int) -> dict:
-        """Run one refine (the caller holds :attr:`refining`) and register its folder."""
-        run = self.run(k)
+    def derive(self, k: int, make, argument) -> dict:
+        """Run ``make(run, argument, on_folder=...)`` (a refine or an edit; the caller holds
+        :attr:`busy`) on run ``k`` and register the new folder."""
 
         def started(folder: Path) -> None:
             self.in_flight = folder
 
         try:
-            new = self.refine_fn(run, primitive_id, on_folder=started)
+            new = make(self.run(k), argument, on_folder=started)
         finally:
             self.in_flight = None
         index = self.add(new)
-        return {"index": index, "name": new.path.name, "info": new.info()}
+        return {"index": index, "name": new.path.name, "parent": k, "info": new.info()}
 
     def abandon(self) -> Path | None:
-        """Remove the folder of a refine cut short by shutdown; return it."""
+        """Remove the folder of a refine or edit cut short by shutdown; return it."""
         folder = self.in_flight
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
@@ -227,7 +248,7 @@ class Handler(BaseHTTPRequestHandler):
             return self._json(200, v.summary(), head=head)
         m = _RUN_API.match(path)
         if m and m.group(2):
-            return self._error(405, "refine accepts POST only, with a JSON body {\"id\": <primitive id>}",
+            return self._error(405, f"{m.group(2)} accepts POST only, with a JSON body {_EXPECT[m.group(2)]}",
                                {"Allow": "POST"}, head)
         if m:
             run = v.run(int(m.group(1)))
@@ -247,58 +268,89 @@ class Handler(BaseHTTPRequestHandler):
             return
         m = _RUN_API.match(path)
         if not (m and m.group(2)):
-            return self._error(405, "only /api/runs/<k>/refine accepts POST", {"Allow": "GET, HEAD"})
+            return self._error(405, "only /api/runs/<k>/refine and /api/runs/<k>/edit accept POST",
+                               {"Allow": "GET, HEAD"})
+        action = m.group(2)
         origin = self.headers.get("Origin")
         if origin is not None and not host_allowed(urlsplit(origin).netloc):
-            return self._error(403, f"Origin {origin!r} is not allowed: refine is only for this page")
+            return self._error(403, f"Origin {origin!r} is not allowed: {action} is only for this page")
         run = self.viewer.run(int(m.group(1)))
         if run is None:
             return self._error(404, f"no run {m.group(1)} in this session")
-        primitive_id, problem = self._read_id(run)
+        if action == "refine":
+            argument, problem = self._read_id(run)
+        else:
+            argument, problem = self._read_primitives()
         if problem:
             return self._error(400, problem)
-        available, reason = run.multiscale()
-        if not available:
-            return self._error(501, reason)
-        if not self.viewer.refining.acquire(blocking=False):
-            return self._error(409, "a refine is already running; wait for it to finish and try again")
+        if action == "refine":
+            available, reason = run.multiscale()
+            if not available:
+                return self._error(501, reason)
+        if not self.viewer.busy.acquire(blocking=False):
+            return self._error(409, "a refine or edit is already running; wait for it to finish and try again")
+        make = self.viewer.refine_fn if action == "refine" else self.viewer.edit_fn
         try:
-            result = self.viewer.refine(int(m.group(1)), primitive_id)
-        except RefineError as err:
-            return self._error(err.status, str(err))
+            result = self.viewer.derive(int(m.group(1)), make, argument)
+        except RunError as err:
+            result = err
         finally:
-            self.viewer.refining.release()
+            # Before answering: a client that sends its next request on the answer finds
+            # the lock free.
+            self.viewer.busy.release()
+        if isinstance(result, RunError):
+            return self._error(result.status, str(result))
         return self._json(200, result)
 
-    def _read_id(self, run: RunFolder) -> tuple[int | None, str | None]:
-        """The primitive id of a refine body, or why the body is refused."""
-        expect = 'refine expects a JSON body {"id": <primitive id>}'
+    def _read_json(self, action: str, limit: int, depth: int) -> tuple[object, str | None]:
+        """The parsed JSON body of a POST, or why it is refused (checked before parsing:
+        its length, type and nesting)."""
+        expect = f"{action} expects a JSON body {_EXPECT[action]}"
         try:
             length = int(self.headers.get("Content-Length", ""))
         except ValueError:
             return None, f"{expect}: Content-Length is missing"
         if length < 0:
             return None, f"{expect}: Content-Length {length} is invalid"
-        if length > MAX_BODY:
-            return None, f"{expect}: body of {length} bytes is too large (at most {MAX_BODY})"
+        if length > limit:
+            return None, f"{expect}: body of {length} bytes is too large (at most {limit})"
         body = self.rfile.read(length)
         ctype = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
         if ctype != "application/json":
             return None, f"{expect}: Content-Type must be application/json, not {ctype or 'missing'}"
-        if _nesting(body) > MAX_DEPTH:
-            return None, f"{expect}: the body is nested deeper than {MAX_DEPTH} levels"
+        if _nesting(body) > depth:
+            return None, f"{expect}: the body is nested deeper than {depth} levels"
         try:
-            data = json.loads(body.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError):
+            return json.loads(body.decode("utf-8"), parse_constant=_no_constant), None
+        except NonFinite as err:
+            return None, f"{expect}: {err}"
+        except ValueError:  # also UnicodeDecodeError
             return None, f"{expect}: the body is not valid JSON"
+
+    def _read_id(self, run: RunFolder) -> tuple[int | None, str | None]:
+        """The primitive id of a refine body, or why the body is refused."""
+        data, problem = self._read_json("refine", MAX_BODY, MAX_DEPTH)
+        if problem:
+            return None, problem
         pid = data.get("id") if isinstance(data, dict) else None
         if isinstance(pid, bool) or not isinstance(pid, int):
-            return None, f"{expect}: 'id' must be an integer, got {json.dumps(pid)}"
+            return None, f"refine expects a JSON body {_EXPECT['refine']}: 'id' must be an integer, got {json.dumps(pid)}"
         ids = [p.id for p in run.abstraction().primitives]
         if pid not in ids:
             return None, (f"primitive {pid} does not exist in run {run.path.name} "
                           f"(its ids: {', '.join(map(str, ids)) or 'none'})")
         return pid, None
+
+    def _read_primitives(self) -> tuple[list | None, str | None]:
+        """The primitive records of an edit body (validated by the edit), or why the body
+        is refused."""
+        data, problem = self._read_json("edit", MAX_EDIT_BODY, MAX_EDIT_DEPTH)
+        if problem:
+            return None, problem
+        if not isinstance(data, dict) or set(data) != {"primitives"}:
+            keys = sorted(data) if isinstance(data, dict) else type(data).__name__
+            return None, f"edit expects a JSON body {_EXPECT['edit']}, got {keys}"
+        return data["primitives"], None
 
     def do_PUT(self):  # noqa: N802
         self._refuse()
@@ -308,6 +360,17 @@ class Handler(BaseHTTPRequestHandler):
     def _refuse(self):
         if self._guard() is not None:
             self._error(405, "method not allowed", {"Allow": "GET, HEAD, POST"})
+
+
+_EXPECT = {"refine": '{"id": <primitive id>}', "edit": '{"primitives": [<primitive>, ...]}'}
+
+
+class NonFinite(ValueError):
+    """A NaN or infinity in a request body (Python's JSON reader accepts them)."""
+
+
+def _no_constant(name: str):
+    raise NonFinite(f"{name} is not a finite number (JSON has no NaN or Infinity)")
 
 
 def _nesting(body: bytes) -> int:
@@ -366,12 +429,13 @@ class BoundedServer(ThreadingHTTPServer):
             log.error("error answering %s: %s: %s", client_address[0], type(err).__name__, err)
 
 
-def make_server(run_dir, port: int = 0, refine=None) -> tuple[ThreadingHTTPServer, Viewer]:
+def make_server(run_dir, port: int = 0, refine=None, edit=None) -> tuple[ThreadingHTTPServer, Viewer]:
     """A server for ``run_dir`` on 127.0.0.1:``port`` (0 picks a free port); not started.
 
-    ``refine`` replaces :func:`lightsq.viewer.runs.refine` (tests pass a fake).
+    ``refine`` and ``edit`` replace :func:`lightsq.viewer.runs.refine` and
+    :func:`lightsq.viewer.edit.edit` (tests pass fakes).
     """
-    viewer = Viewer(RunFolder.open(run_dir), refine=refine)
+    viewer = Viewer(RunFolder.open(run_dir), refine=refine, edit=edit)
     handler = type("ViewerHandler", (Handler,), {"viewer": viewer})
     return BoundedServer(("127.0.0.1", port), handler), viewer
 

@@ -67,16 +67,19 @@ def artifacts() -> Path:
     return ARTIFACTS
 
 
-def split_run_job(cfg, run_dir: Path) -> None:
+def split_run_job(cfg, run_dir: Path, given=None) -> None:
     """Stand-in for ``run_job`` with multiscale: each target primitive becomes two halves.
 
-    Like the real stage, targets are ids of the unrefined primitives (``cfg.source_run``)
-    and the output is renumbered from 0 with each target's pieces in its place.
+    Like the real stage, targets are ids of the unrefined primitives (``cfg.source_run``,
+    or those ``given`` as multiscale's input) and the output is renumbered from 0 with
+    each target's pieces in its place. Primitives ``given`` as the final ones (an edit)
+    are exported as they are.
     """
     ab = load_primitives(Path(str(cfg.source_run)) / "primitives.json")
-    targets = set(cfg.stage.multiscale.targets)
+    given = given or {}
+    targets = set() if "primitives" in given else set(cfg.stage.multiscale.targets)
     out = []
-    for p in ab.primitives:
+    for p in given.get("primitives", given.get("pruned_primitives", ab.primitives)):
         if p.id not in targets:
             out.append(Primitive.make(len(out), p.shape, p.scale, p.R, p.t, p.stage, p.category))
             continue
@@ -110,8 +113,8 @@ def multiscale_run(small_run, tmp_path) -> Path:
 class Served:
     """A viewer server running in a thread of the test process."""
 
-    def __init__(self, run_dir: Path, refine=None):
-        self.server, self.viewer = make_server(run_dir, refine=refine)
+    def __init__(self, run_dir: Path, refine=None, edit=None):
+        self.server, self.viewer = make_server(run_dir, refine=refine, edit=edit)
         self.port = self.server.server_address[1]
         self.url = f"http://127.0.0.1:{self.port}/"
         self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
@@ -125,11 +128,11 @@ class Served:
 
 @pytest.fixture()
 def serve():
-    """``serve(run_dir, refine=None)`` starts a server; all are stopped after the test."""
+    """``serve(run_dir, refine=None, edit=None)`` starts a server; all are stopped after the test."""
     started = []
 
-    def start(run_dir, refine=None):
-        s = Served(run_dir, refine)
+    def start(run_dir, refine=None, edit=None):
+        s = Served(run_dir, refine, edit)
         started.append(s)
         return s
 

@@ -207,10 +207,10 @@ def test_refine_writes_a_new_run_folder_beside_and_never_touches_the_old(serve, 
 def test_a_second_refine_while_one_runs_gets_409(serve, multiscale_run, split_job):
     release, entered = threading.Event(), threading.Event()
 
-    def slow_job(cfg, run_dir):
+    def slow_job(cfg, run_dir, given=None):
         entered.set()
         assert release.wait(30)
-        split_job(cfg, run_dir)
+        split_job(cfg, run_dir, given)
 
     s = serve(multiscale_run, refine=lambda run, pid, on_folder=None: runs.refine(run, pid, slow_job, on_folder))
     first = {}
@@ -232,7 +232,7 @@ def test_a_second_refine_while_one_runs_gets_409(serve, multiscale_run, split_jo
 
 
 def test_a_failed_refine_answers_500_and_leaves_no_folder(serve, multiscale_run):
-    def broken_job(cfg, run_dir):
+    def broken_job(cfg, run_dir, given=None):
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "primitives.json").write_text("half")
         raise RuntimeError("stage 'multiscale' failed: boom")
