@@ -51,6 +51,7 @@ from urllib.parse import unquote, urlsplit
 
 from . import runs as runs_mod
 from . import derived
+from .bodies import EXPECT, MAX_BODY, MAX_DEPTH, MAX_EDIT_BODY, MAX_EDIT_DEPTH, read_json
 from .edit import edit as save_edit
 from .derived import RunError
 from .runs import RunFolder
@@ -59,13 +60,6 @@ log = logging.getLogger("lightsq.viewer")
 
 STATIC = Path(__file__).resolve().parent / "static"
 LOCAL_HOSTS = ("localhost", "127.0.0.1", "::1")
-MAX_BODY = 4096
-#: Deepest bracket nesting a refine body may have (``{"id": 3}`` has 1).
-MAX_DEPTH = 4
-#: Largest edit body: about 3,000 primitives written as the page writes them.
-MAX_EDIT_BODY = 1 << 20
-#: Deepest nesting of an edit body (a rotation's rows sit at 5).
-MAX_EDIT_DEPTH = 5
 #: Seconds a connection may stay silent before it is closed.
 IDLE_TIMEOUT_S = 30.0
 #: Most connections served at once.
@@ -248,7 +242,7 @@ class Handler(BaseHTTPRequestHandler):
             return self._json(200, v.summary(), head=head)
         m = _RUN_API.match(path)
         if m and m.group(2):
-            return self._error(405, f"{m.group(2)} accepts POST only, with a JSON body {_EXPECT[m.group(2)]}",
+            return self._error(405, f"{m.group(2)} accepts POST only, with a JSON body {EXPECT[m.group(2)]}",
                                {"Allow": "POST"}, head)
         if m:
             run = v.run(int(m.group(1)))
@@ -302,39 +296,14 @@ class Handler(BaseHTTPRequestHandler):
             return self._error(result.status, str(result))
         return self._json(200, result)
 
-    def _read_json(self, action: str, limit: int, depth: int) -> tuple[object, str | None]:
-        """The parsed JSON body of a POST, or why it is refused (checked before parsing:
-        its length, type and nesting)."""
-        expect = f"{action} expects a JSON body {_EXPECT[action]}"
-        try:
-            length = int(self.headers.get("Content-Length", ""))
-        except ValueError:
-            return None, f"{expect}: Content-Length is missing"
-        if length < 0:
-            return None, f"{expect}: Content-Length {length} is invalid"
-        if length > limit:
-            return None, f"{expect}: body of {length} bytes is too large (at most {limit})"
-        body = self.rfile.read(length)
-        ctype = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
-        if ctype != "application/json":
-            return None, f"{expect}: Content-Type must be application/json, not {ctype or 'missing'}"
-        if _nesting(body) > depth:
-            return None, f"{expect}: the body is nested deeper than {depth} levels"
-        try:
-            return json.loads(body.decode("utf-8"), parse_constant=_no_constant), None
-        except NonFinite as err:
-            return None, f"{expect}: {err}"
-        except ValueError:  # also UnicodeDecodeError
-            return None, f"{expect}: the body is not valid JSON"
-
     def _read_id(self, run: RunFolder) -> tuple[int | None, str | None]:
         """The primitive id of a refine body, or why the body is refused."""
-        data, problem = self._read_json("refine", MAX_BODY, MAX_DEPTH)
+        data, problem = read_json(self.headers, self.rfile, "refine", MAX_BODY, MAX_DEPTH)
         if problem:
             return None, problem
         pid = data.get("id") if isinstance(data, dict) else None
         if isinstance(pid, bool) or not isinstance(pid, int):
-            return None, f"refine expects a JSON body {_EXPECT['refine']}: 'id' must be an integer, got {json.dumps(pid)}"
+            return None, f"refine expects a JSON body {EXPECT['refine']}: 'id' must be an integer, got {json.dumps(pid)}"
         ids = [p.id for p in run.abstraction().primitives]
         if pid not in ids:
             return None, (f"primitive {pid} does not exist in run {run.path.name} "
@@ -344,12 +313,12 @@ class Handler(BaseHTTPRequestHandler):
     def _read_primitives(self) -> tuple[list | None, str | None]:
         """The primitive records of an edit body (validated by the edit), or why the body
         is refused."""
-        data, problem = self._read_json("edit", MAX_EDIT_BODY, MAX_EDIT_DEPTH)
+        data, problem = read_json(self.headers, self.rfile, "edit", MAX_EDIT_BODY, MAX_EDIT_DEPTH)
         if problem:
             return None, problem
         if not isinstance(data, dict) or set(data) != {"primitives"}:
             keys = sorted(data) if isinstance(data, dict) else type(data).__name__
-            return None, f"edit expects a JSON body {_EXPECT['edit']}, got {keys}"
+            return None, f"edit expects a JSON body {EXPECT['edit']}, got {keys}"
         return data["primitives"], None
 
     def do_PUT(self):  # noqa: N802
@@ -360,39 +329,6 @@ class Handler(BaseHTTPRequestHandler):
     def _refuse(self):
         if self._guard() is not None:
             self._error(405, "method not allowed", {"Allow": "GET, HEAD, POST"})
-
-
-_EXPECT = {"refine": '{"id": <primitive id>}', "edit": '{"primitives": [<primitive>, ...]}'}
-
-
-class NonFinite(ValueError):
-    """A NaN or infinity in a request body (Python's JSON reader accepts them)."""
-
-
-def _no_constant(name: str):
-    raise NonFinite(f"{name} is not a finite number (JSON has no NaN or Infinity)")
-
-
-def _nesting(body: bytes) -> int:
-    """Deepest bracket nesting of a JSON text (brackets inside strings do not count)."""
-    depth = deepest = 0
-    in_string = escaped = False
-    for ch in body.decode("utf-8", "replace"):
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif ch in "]}":
-            depth -= 1
-    return deepest
 
 
 class BoundedServer(ThreadingHTTPServer):

@@ -5,6 +5,7 @@ Screenshots go to ``outputs/test-artifacts/viewer/`` (or ``$LIGHTSQ_TEST_ARTIFAC
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 
 from lightsq.api import load_config
 from lightsq.io import load_primitives
+from test_server import snapshot
 
 CHROMIUM = Path(os.environ.get("LIGHTSQ_CHROMIUM", "/usr/bin/chromium"))
 playwright_api = pytest.importorskip("playwright.sync_api", reason="the playwright package is not installed")
@@ -177,3 +179,64 @@ def test_refine_with_the_real_multiscale_stage(browser, serve, tmp_path, make_ru
     assert f"→ {len(new.primitives)}" in page.page.text_content("#refine-status")
     page.screenshot("viewer_refined_multiscale.png")
     shutil.rmtree(new_dir)
+
+
+def test_edit_in_the_page_drags_a_handle_changes_e1_and_saves_a_new_run(browser, serve, small_run, tmp_path, artifacts):
+    run_dir = tmp_path / "run"
+    shutil.copytree(small_run, run_dir)
+    before = snapshot(run_dir)
+    s = serve(run_dir)
+    page = Page(browser, s.url, artifacts)
+    # The page draws every primitive with its own port of the exports' tessellation.
+    assert page.js("window.lightsqViewer.tessellationError()") < 1e-5
+    prims = load_primitives(run_dir / "primitives.json").primitives
+    n = len(prims)
+    pid = _visible_pid(page, prims)
+    page.click_primitive(pid)
+    start = page.js("window.lightsqViewer.records()")[pid]
+
+    # Drag the X arrow of the move handles.
+    x, y = (page.js("window.lightsqViewer.handlePoint('X')")[k] for k in ("x", "y"))
+    page.page.mouse.move(x, y)
+    assert page.js("window.lightsqViewer.hoveredAxis()") == "X"
+    page.page.mouse.down()
+    page.page.mouse.move(x + 60, y, steps=6)
+    page.page.mouse.up()
+    moved = page.js("window.lightsqViewer.records()")[pid]
+    assert moved["translation"][0] != pytest.approx(start["translation"][0], abs=1e-3)
+    assert moved["translation"][1:] == pytest.approx(start["translation"][1:])
+    assert moved["rotation"] == start["rotation"] and moved["scale"] == start["scale"]
+    assert page.js("window.lightsqViewer.selected()") == pid  # the drag picked nothing else
+    assert "changed" in page.page.get_attribute(f'#prim-list li[data-id="{pid}"]', "class")
+    page.screenshot("viewer_editing.png")
+
+    # ε1 from its field; undo and redo step through it.
+    page.page.fill("#edit-e1", "0.6")
+    page.page.press("#edit-e1", "Tab")
+    assert page.js("window.lightsqViewer.records()")[pid]["shape"][0] == 0.6
+    page.page.click("#undo")
+    assert page.js("window.lightsqViewer.records()")[pid]["shape"] == start["shape"]
+    page.page.click("#redo")
+    assert page.js("window.lightsqViewer.records()")[pid]["shape"][0] == 0.6
+    # Duplicate adds a marked copy; delete removes it again.
+    page.page.click("#duplicate")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == n + 1
+    assert page.page.locator("#prim-list li.changed").count() == 2
+    page.page.click("#delete")
+    assert page.js("window.lightsqViewer.drawnPrimitives()") == n
+    assert page.page.is_disabled("#refine") or "multiscale" in page.page.text_content("#refine-note")
+
+    page.page.click("#save")
+    page.wait_ready(1)
+    new_dir = run_dir.parent / "run_edit1"
+    saved = load_primitives(new_dir / "primitives.json").primitives
+    assert len(saved) == n
+    assert saved[pid].shape[0] == 0.6 and saved[pid].translation[0] == pytest.approx(moved["translation"][0])
+    old_metrics, new_metrics = (json.loads((d / "metrics.json").read_text()) for d in (run_dir, new_dir))
+    assert new_metrics["iou"] != old_metrics["iou"] and new_metrics["N"] == n
+    assert "Saved as run_edit1" in page.page.text_content("#edit-status")
+    assert page.page.locator("#run-select option").all_text_contents() == ["run", "run_edit1  ← run"]
+    assert page.page.locator("#prim-list li.changed").count() == 0  # the new run is as saved
+    page.screenshot("viewer_edited.png")
+    assert snapshot(run_dir) == before
+    assert not page.errors, page.errors

@@ -155,8 +155,10 @@ def test_the_edit_api_refuses_invalid_primitives_with_400_and_writes_nothing(ser
     assert status == 400 and "edit expects a JSON body" in answer["error"]
     status, answer = post_edit(s.port, '{"primitives": [[[[[[1]]]]]]}')
     assert status == 400 and "nested deeper than 5" in answer["error"]
-    status, answer = post_edit(s.port, " " * (MAX_EDIT_BODY + 1))
-    assert status == 400 and "too large" in answer["error"]
+    # Refused on its Content-Length, before a byte of it is read.
+    status, _, raw = request(s.port, "POST", "/api/runs/0/edit", None,
+                             {"Content-Type": "application/json", "Content-Length": str(MAX_EDIT_BODY + 1)})
+    assert status == 400 and "too large" in json.loads(raw)["error"]
     status, _, _ = request(s.port, "GET", "/api/runs/0/edit")
     assert status == 405
     status, answer = post_edit(s.port, _body(records(run_dir)), headers={"Origin": "http://evil.example"})

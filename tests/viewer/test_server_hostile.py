@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from lightsq.viewer import bodies
 from lightsq.viewer import server as server_mod
 from test_server import refine
 
@@ -28,7 +29,7 @@ def test_refine_body_too_large_or_deep_is_a_400(serve, multiscale_run, body, wor
 
 
 def test_brackets_inside_strings_do_not_count_as_nesting():
-    assert server_mod._nesting(b'{"id": "[[[[[[\\"[["}') == 1
+    assert bodies.nesting(b'{"id": "[[[[[[\\"[["}') == 1
 
 
 def _idle(port):
