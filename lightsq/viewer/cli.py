@@ -33,7 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="lightsq view",
         description="Show a lightsq run folder in the browser (served on 127.0.0.1 only); "
-                    "select a primitive and refine it with the multiscale stage.")
+                    "select a primitive and refine it with the multiscale stage, or edit "
+                    "primitives and save them as a new run.")
     p.add_argument("run_dir", help="a run folder written by lightsq (has primitives.json)")
     p.add_argument("--port", type=_port, default=0, help="port on 127.0.0.1 (default: a free one)")
     p.add_argument("--verbose", action="store_true", help="log every request")
