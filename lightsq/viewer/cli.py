@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         server.server_close()
         abandoned = viewer.abandon()
         if abandoned is not None:
-            print(f"lightsq view: a refine was cut short; removed its unfinished folder {abandoned}",
+            print(f"lightsq view: a refine or edit was cut short; removed its unfinished folder {abandoned}",
                   file=sys.stderr)
     print("lightsq view: stopped", flush=True)
     return 0
