@@ -11,9 +11,9 @@ def test_wall_seconds_leave_out_building_the_stage_graph(monkeypatch):
     # jobs do not pay; the job's clock starts after it.
     real = app.build_pipeline
 
-    def slow(cfg):
+    def slow(cfg, given=()):
         time.sleep(0.5)
-        return real(cfg)
+        return real(cfg, given)
 
     monkeypatch.setattr(app, "build_pipeline", slow)
     cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=32"])
@@ -22,6 +22,12 @@ def test_wall_seconds_leave_out_building_the_stage_graph(monkeypatch):
     total = time.perf_counter() - started
     assert 0 < job.metrics["wall_seconds"] <= total - 0.5
     assert job.metrics["wall_seconds"] >= sum(job.metrics["seconds"].values())
+
+
+def test_given_artifacts_leave_out_their_producers_and_what_only_they_need():
+    cfg = load_config("lightsq")
+    assert {n.name for n in app.build_pipeline(cfg, ("primitives",))} == {"voxelize", "export", "reference", "evaluate"}
+    assert len(app.build_pipeline(cfg)) == len(cfg.pipeline.nodes)
 
 
 def test_a_mesh_handed_over_without_its_file_still_has_provenance():
