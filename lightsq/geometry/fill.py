@@ -8,7 +8,10 @@ are relabelled after every accepted fit.
 
 For every attempt the loop records the raw "SDF update history" that residual pruning
 (§3.4) classifies: the inscribed sphere and its updated voxels, grouped by the set of
-primitives that had carved each of them.
+primitives that had carved each of them. It also records why each interior voxel it left
+unfilled was left (:data:`REASONS`): the acceptance test that rejected the fit of its ball,
+in-loop pruning, or, for the components still there when the loop ended, the size or
+radius rule or the limit that stopped the loop.
 """
 
 from __future__ import annotations
@@ -26,6 +29,16 @@ from .grid import Grid
 from .prune import MAIN, PruneConfig, classify, keep, sphere_updates
 
 _STRUCT26 = np.ones((3, 3, 3), dtype=bool)
+
+#: Why the fill left a voxel unfilled; code ``k`` of :attr:`FillResult.unfilled` is
+#: ``REASONS[k]`` ("": not left by a rejection). A rejected fit fails ``new_voxels``
+#: (covers too few still-interior voxels), ``precision`` (too little of what it covers was
+#: still interior) or ``volume`` (a sheet thinner than a voxel); ``pruned``: skipped by
+#: in-loop pruning; ``size`` / ``radius``: a component below ``min_component_voxels`` /
+#: ``min_radius``; ``max_primitives`` / ``max_attempts`` / ``max_failures``: a fillable
+#: component left when that limit stopped the loop.
+REASONS = ("", "new_voxels", "precision", "volume", "pruned", "size", "radius",
+           "max_primitives", "max_attempts", "max_failures")
 
 
 @dataclass(frozen=True)
@@ -66,6 +79,7 @@ class Attempt:
     sphere_groups: tuple  # ((frozenset of earlier primitive ids, voxels), ...) it updated
     pruned: bool = False  # skipped by in-loop pruning (never fitted)
     category: str = ""  # in-loop pruning's category, when it ran
+    reason: str = ""  # why it was rejected (one of REASONS; "" when accepted)
 
 
 @dataclass
@@ -74,23 +88,29 @@ class FillResult:
     carved: np.ndarray  # the final carved full SDF
     owner: np.ndarray  # (r,r,r) int32, index of the primitive that last carved a voxel, -1
     attempts: list
+    unfilled: np.ndarray  # (r,r,r) uint8, index into REASONS of why a voxel was left
 
 
-def _accept(field: Field, state: SQState, cfg: FillConfig):
-    """A fit is kept when it covers enough still-interior voxels, mostly interior ones,
-    and its voxels account for at least ``min_volume_ratio`` of its analytic volume: a
-    sheet thinner than a voxel slips between voxel centres, so the cost never sees it."""
+def _rejection(field: Field, state: SQState, cfg: FillConfig) -> str:
+    """Why a fit is not kept ("" when it is): it must cover enough still-interior voxels,
+    mostly interior ones, and its voxels must account for at least ``min_volume_ratio`` of
+    its analytic volume: a sheet thinner than a voxel slips between voxel centres, so the
+    cost never sees it."""
     lo, hi = box_of(state, field.grid.voxel)
     pts, vals, _ = field.box(lo, hi)
     if len(pts) == 0:
-        return False
+        return "new_voxels"
     cov = sq.inside(pts, *state.params())
     n_cov = int(np.count_nonzero(cov))
     n_new = int(np.count_nonzero(cov & (vals < 0)))
     s, a, _, _ = state.params()
-    solid = n_cov * field.grid.voxel ** 3 >= cfg.min_volume_ratio * sq.volume(s, a)
-    return (n_new >= cfg.min_new_voxels and n_new >= cfg.min_precision * max(n_cov, 1)
-            and solid)
+    if n_new < cfg.min_new_voxels:
+        return "new_voxels"
+    if n_new < cfg.min_precision * max(n_cov, 1):
+        return "precision"
+    if n_cov * field.grid.voxel ** 3 < cfg.min_volume_ratio * sq.volume(s, a):
+        return "volume"
+    return ""
 
 
 class UpdateLog:
@@ -146,6 +166,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     owner = np.full(grid.shape, -1, np.int32) if owner is None else np.array(owner, np.int32)
     updates = UpdateLog(owner)  # reads the earlier stages' carvers before the loop writes
     skip = np.zeros(grid.shape, dtype=bool)
+    unfilled = np.zeros(grid.shape, dtype=np.uint8)
     field = Field(carved, grid)
     V = grid.voxel
     prims, attempts = [], []
@@ -162,19 +183,21 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         voxels, groups = updates.sphere(grid, center, radius)
         pts = grid.point_of(np.stack(idx, axis=1))
         index = start_index + len(prims)
-        ok, pruned, category = False, False, ""
+        ok, pruned, category, reason = False, False, "", ""
         if cfg.prune is not None:
             untouched, carvers = sphere_updates(groups, voxels)
             category = classify(untouched, carvers, main.__contains__, cfg.prune)
             pruned = not keep(category, radius / V, cfg.prune)
+            reason = "pruned" if pruned else ""
         if not pruned:
             init = moment_init(pts, center, radius, V, cfg.init_reach)
             state = fit_superquadric(field, init, cfg.fit)
-            ok = _accept(field, state, cfg)
-            if not ok and _accept(field, init, cfg):
-                state, ok = init, True
+            reason = _rejection(field, state, cfg)
+            if reason and not _rejection(field, init, cfg):
+                state, reason = init, ""
+            ok = not reason
         attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,
-                                voxels, groups, pruned, category))
+                                voxels, groups, pruned, category, reason))
         if not pruned:  # a candidate pruning skipped was never fitted: neutral
             failures = 0 if ok else failures + 1
         if ok:
@@ -187,8 +210,38 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         else:
             # Skip the inscribed sphere's voxels so the loop moves on (§3.4: "skipped").
             ball = np.sum((pts - center) ** 2, axis=1) <= (radius + V) ** 2
-            skip[tuple(i[ball] for i in idx)] = True
-    return FillResult(prims, carved, owner, attempts)
+            where = tuple(i[ball] for i in idx)
+            skip[where] = True
+            unfilled[where] = REASONS.index(reason)
+    _mark_leftovers(unfilled, carved, skip, cfg, V, _stop_reason(len(prims), len(attempts),
+                                                                  failures, cfg))
+    return FillResult(prims, carved, owner, attempts, unfilled)
+
+
+def _stop_reason(n_prims: int, n_attempts: int, failures: int, cfg: FillConfig) -> str:
+    """The limit that ended the loop, should any fillable component be left."""
+    if n_prims >= cfg.max_primitives:
+        return "max_primitives"
+    if n_attempts >= cfg.max_attempts:
+        return "max_attempts"
+    return "max_failures" if cfg.max_failures is not None and failures >= cfg.max_failures else ""
+
+
+def _mark_leftovers(unfilled, carved, skip, cfg: FillConfig, V, stop: str):
+    """Mark the components left when the loop ended by the rule that keeps them unfilled
+    (``size`` before ``radius``), and fillable ones by the limit that stopped the loop."""
+    interior = (carved < 0) & ~skip
+    labels, n = ndimage.label(interior, structure=_STRUCT26)
+    if n == 0:
+        return
+    lab = labels[interior]
+    sizes = np.bincount(lab, minlength=n + 1)
+    deepest = np.zeros(n + 1)
+    np.minimum.at(deepest, lab, carved[interior])
+    code = np.full(n + 1, REASONS.index(stop), np.uint8)
+    code[-deepest < cfg.min_radius * V] = REASONS.index("radius")
+    code[sizes < cfg.min_component_voxels] = REASONS.index("size")
+    unfilled[interior] = code[lab]
 
 
 def _next_component(carved, skip, cfg: FillConfig, V):

@@ -27,7 +27,7 @@ class CarvingFill(FitParams, Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 5
+    version = 6  # 6: the history records why each rejected component was left
 
     max_primitives: int = 200
     min_component_voxels: int = 30
@@ -58,7 +58,7 @@ class CarvingFill(FitParams, Stage):
             Primitive.make(len(prior) + i, *p, stage="fill",
                            category=cats.get(len(prior) + i, "main"))
             for i, p in enumerate(result.primitives))
-        history = FillHistory.from_attempts(result.attempts)
+        history = FillHistory.from_attempts(result.attempts, result.unfilled)
         return {"primitives": prims, "carved_sdf": result.carved, "owner": result.owner,
                 "fill_history": history}
 
@@ -75,7 +75,7 @@ class ResumeFill(CarvingFill):
     """
 
     inputs = (keys.SDF, keys.GRID, keys.PRIOR_PRIMITIVES, keys.PRIOR_OWNER)
-    version = 2
+    version = 3  # 3: the history records why each rejected component was left
 
     def __call__(self, sdf, grid, prior_primitives, prior_owner):
         return self._fill(sdf, grid, tuple(prior_primitives), np.asarray(prior_owner))

@@ -29,6 +29,13 @@ class FillHistory:
         voxels of sphere ``group_row[j]`` that the same set of primitives had updated.
     member_group, member_id : (m,) int
         That set: primitive ``member_id`` updated the voxels of group ``member_group``.
+    reason : (k,) str
+        Why the attempt was rejected (see :data:`lightsq.geometry.fill.REASONS`; "" when
+        it was accepted).
+    unfilled : (r, r, r) uint8
+        Per voxel, the index into ``REASONS`` of why the fill left it unfilled: the
+        rejection of the ball it lay in, or the rule or limit that left its component (0:
+        not left by a rejection, e.g. filled or carved).
     """
 
     center: np.ndarray
@@ -41,10 +48,13 @@ class FillHistory:
     group_voxels: np.ndarray
     member_group: np.ndarray
     member_id: np.ndarray
+    reason: np.ndarray
+    unfilled: np.ndarray
 
     @staticmethod
-    def from_attempts(attempts) -> "FillHistory":
-        """Pack :class:`lightsq.geometry.fill.Attempt` records into arrays."""
+    def from_attempts(attempts, unfilled: np.ndarray) -> "FillHistory":
+        """Pack :class:`lightsq.geometry.fill.Attempt` records and the fill's ``unfilled``
+        map into arrays."""
         rows, counts, member_group, member_id = [], [], [], []
         for k, a in enumerate(attempts):
             for members, n in a.sphere_groups:
@@ -64,6 +74,8 @@ class FillHistory:
             group_voxels=np.array(counts, dtype=np.int64),
             member_group=np.array(member_group, dtype=np.int64),
             member_id=np.array(member_id, dtype=np.int64),
+            reason=np.array([a.reason for a in attempts], dtype=str),
+            unfilled=np.asarray(unfilled, dtype=np.uint8),
         )
 
     def groups(self) -> dict:

@@ -120,7 +120,7 @@ def test_post_hoc_pruning_of_an_in_loop_history_agrees_with_the_loop():
     grid = Grid(40)
     res = carving_fill(_three_parts(grid), grid, FillConfig(prune=PruneConfig()))
     assert any(a.pruned for a in res.attempts)
-    history = FillHistory.from_attempts(res.attempts)
+    history = FillHistory.from_attempts(res.attempts, res.unfilled)
     cats, kept = prune_history(history, set(), grid.voxel, PruneConfig())
     accepted = {a.primitive: a.category for a in res.attempts if a.accepted}
     assert cats == accepted

@@ -22,7 +22,8 @@ def _history(rows, voxels=10):
         component_voxels=np.full(len(rows), 100), primitive=np.array([r[0] for r in rows]),
         pruned=np.zeros(len(rows), bool), sphere_voxels=np.full(len(rows), voxels),
         group_row=np.array(group_row, int), group_voxels=np.array(group_voxels, int),
-        member_group=np.array(member_group, int), member_id=np.array(member_id, int))
+        member_group=np.array(member_group, int), member_id=np.array(member_id, int),
+        reason=np.array([""] * len(rows)), unfilled=np.zeros((1, 1, 1), np.uint8))
 
 
 def test_categories_from_the_update_history():
