@@ -8,6 +8,9 @@ defaults:
 # shipped inside the package.
 input: null
 seed: 0
+# At most this many primitives (any pipeline; null: no budget): the budget node greedily
+# drops or merges primitives, whichever costs the least voxel IoU (conf/stage/budget).
+max_primitives: null
 # The superquadric fit's settings, shared by block, regrow and fill (Appendix: the
 # optimisation parameters are the same through all three stages).
 fit:

@@ -164,6 +164,8 @@ def summary(job: JobResult) -> str:
     lines = [f"N {m.get('N', len(job.abstraction.primitives))}   IoU {m.get('iou', float('nan')):.4f}"
              f"   CD {m.get('cd', float('nan')):.4f}   EMD {m.get('emd', float('nan')):.4f}"
              f"   OR {m.get('overlap_rate', float('nan')):.4f}"]
+    if "missed" in m:
+        lines.append(missed_sentence(m["missed"]))
     for name, sec in m["seconds"].items():
         tag = " (cached)" if name in m["cache_hits"] else ""
         lines.append(f"  {name:<12s}{sec:8.2f} s{tag}")
@@ -171,3 +173,13 @@ def summary(job: JobResult) -> str:
     if job.run_dir is not None:
         lines.append(f"run folder: {job.run_dir}")
     return "\n".join(lines)
+
+
+def missed_sentence(missed: dict) -> str:
+    """One sentence on the missed interior: its share, its main causes, how thin it is."""
+    causes = sorted(((v, k) for k, v in missed["by_cause"].items() if v > 0), reverse=True)
+    named = ", ".join(f"{k.replace('_', ' ')} {100 * v:.1f} %" for v, k in causes[:3])
+    thin = missed["by_thickness"]["under_2V"]
+    share = thin / missed["total"] if missed["total"] else 0.0
+    return (f"Missed {100 * missed['total']:.1f} % of the interior"
+            + (f" ({named}); {100 * share:.0f} % of it thinner than 2 voxels." if causes else "."))

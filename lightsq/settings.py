@@ -26,6 +26,8 @@ MAX_RESOLUTION = 256
 #: ``config key -> (lowest, highest)`` where not ``[0, inf)``; ``None`` leaves a side open.
 RANGES = {
     "seed": (0, None),
+    "max_primitives": (1, None),
+    "stage.budget.max_primitives": (1, None),
     "stage.voxelize.resolution": (8, MAX_RESOLUTION),
     "stage.multiscale.max_resolution": (8, MAX_RESOLUTION),
     "stage.convex_split.max_convex_hull": (-1, None),
@@ -37,6 +39,9 @@ RANGES = {
 def check(cfg: DictConfig) -> None:
     """Raise :class:`ConfigError` naming the first setting of ``cfg`` that is out of type or range."""
     _number("seed", OmegaConf.select(cfg, "seed"), int, RANGES["seed"])
+    budget = OmegaConf.select(cfg, "max_primitives")
+    if budget is not None:
+        _number("max_primitives", budget, int, RANGES["max_primitives"])
     for spec in cfg.pipeline.nodes:
         name = str(spec.name)
         stage_cfg = cfg.get("stage", {}).get(name)

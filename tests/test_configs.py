@@ -26,7 +26,8 @@ def test_pipeline_composes_and_builds(pipeline):
 @pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: f"{p.parent.name}/{p.stem}")
 def test_every_stage_config_instantiates(path):
     top = OmegaConf.load(CONF / "config.yaml")  # what ${seed}, ${fit.*} resolve against
-    cfg = OmegaConf.merge({"seed": top.seed, "fit": top.fit}, {"node": OmegaConf.load(path)}).node
+    cfg = OmegaConf.merge({"seed": top.seed, "fit": top.fit, "max_primitives": 8},
+                          {"node": OmegaConf.load(path)}).node
     stage = instantiate(cfg, _convert_="all")  # as lightsq.app.build_pipeline does
     assert isinstance(stage, Stage)
     # Every key of the file is a parameter of the stage (no silently ignored settings).

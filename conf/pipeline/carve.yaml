@@ -4,9 +4,10 @@
 defaults:
   - /stage/voxelize: open3d
   - /stage/fill: carving
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
-  - /stage/evaluate: default
+  - /stage/evaluate: fill
 
 pipeline:
   name: carve
@@ -14,7 +15,10 @@ pipeline:
   # (an unbound port reads or writes the artifact of its own name).
   nodes:
     - {name: voxelize}
-    - {name: fill}
+    - name: fill
+      outputs: {primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
-    - {name: evaluate}
+    - name: evaluate
+      inputs: {filled_primitives: unbudgeted_primitives}

@@ -13,9 +13,10 @@ defaults:
   - /stage/prune: residual
   - /stage/refine_joint: lm
   - /stage/multiscale: grid_split
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
-  - /stage/evaluate: default
+  - /stage/evaluate: fill
 
 pipeline:
   name: lightsq
@@ -37,6 +38,8 @@ pipeline:
       outputs: {primitives: joint_primitives}
     - name: multiscale
       inputs: {pruned_primitives: joint_primitives}
+      outputs: {primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
     - {name: evaluate}

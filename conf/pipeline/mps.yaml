@@ -4,6 +4,7 @@
 defaults:
   - /stage/voxelize: open3d
   - /stage/fill: marching_primitives
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
   - /stage/evaluate: default
@@ -12,7 +13,9 @@ pipeline:
   name: mps
   nodes:
     - {name: voxelize}
-    - {name: fill}
+    - name: fill
+      outputs: {primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
     - {name: evaluate}

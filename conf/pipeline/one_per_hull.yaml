@@ -6,6 +6,7 @@ defaults:
   - /stage/convex_split: mcts
   - /stage/merge: adaptive
   - /stage/block: default
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
   - /stage/evaluate: default
@@ -18,7 +19,8 @@ pipeline:
     - {name: convex_split}
     - {name: merge}
     - name: block
-      outputs: {block_primitives: primitives}
+      outputs: {block_primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
     - {name: evaluate}

@@ -1,8 +1,11 @@
-"""evaluate: N, voxel IoU, overlap rate, CD and EMD (§4; protocol in lightsq.metrics).
+"""evaluate: N, voxel IoU, overlap rate, CD and EMD (§4; protocol in lightsq.metrics), and
+where the missed volume goes (:mod:`lightsq.metrics.missed`).
 
 Two nodes: ``reference`` samples the input's visible surface once (it depends on the mesh
 alone, so a rerun after a change downstream of voxelize finds it cached), ``evaluate``
-scores the primitives against it.
+scores the primitives against it. :class:`Evaluate` attributes missed volume to the
+budget only; :class:`FillEvaluate` also reads the fill's history and the primitives before
+pruning, for pipelines with a carving fill.
 """
 
 from __future__ import annotations
@@ -11,8 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.fill import REASONS
 from ..metrics import reference_samples, score
+from ..metrics.missed import missed_volume
 from ..metrics.surface import transport_solver
+from ..metrics.volume import coverage_counts
 from ..pipeline import Stage
 from . import keys
 
@@ -34,14 +40,52 @@ class Reference(Stage):
 
 @dataclass(frozen=True)
 class Evaluate(Stage):
-    """Metrics of the primitives against the input; interior voxels come from the SDF."""
+    """Metrics of the primitives against the input; interior voxels come from the SDF.
 
-    inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES)
+    ``metrics["missed"]`` splits the interior the primitives miss into ``budget`` (covered
+    before the budget node) and ``not_covered``, and by local thickness.
+    """
+
+    inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES,
+              keys.UNBUDGETED_PRIMITIVES)
     outputs = (keys.METRICS,)
-    version = 3  # 3: the reference's seed seeds the primitives' side too
+    version = 4  # 4: the missed-volume breakdown
 
     def __post_init__(self):
         transport_solver()  # its import happens now, as the pipeline is built
 
-    def __call__(self, reference, sdf, grid, frame, primitives):
-        return {"metrics": score(reference, np.asarray(sdf) < 0, tuple(primitives), frame, grid)}
+    def _score(self, reference, sdf, grid, frame, primitives, unbudgeted, causes=(), **fill):
+        """The metrics, with ``causes`` after ``budget`` and ``fill`` (the fill's reasons
+        and clearance) handed to :func:`~lightsq.metrics.missed.missed_volume`."""
+        sdf = np.asarray(sdf)
+        interior = sdf < 0
+        out = score(reference, interior, tuple(primitives), frame, grid)
+        budget = ("budget", coverage_counts(unbudgeted, grid) > 0)
+        out["missed"] = missed_volume(interior, coverage_counts(primitives, grid), sdf,
+                                      grid.voxel, causes=[budget, *causes], **fill)
+        return out
+
+    def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives):
+        return {"metrics": self._score(reference, sdf, grid, frame, primitives,
+                                       unbudgeted_primitives)}
+
+
+@dataclass(frozen=True)
+class FillEvaluate(Evaluate):
+    """:class:`Evaluate` that also names the fill's causes: ``pruned`` (covered by a
+    primitive before pruning: bind ``filled_primitives`` to the fill's output),
+    ``clearance`` (within ``clearance`` voxels of a final primitive) and the fill's
+    rejection reasons from its history."""
+
+    inputs = Evaluate.inputs + (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY)
+    version = 1
+
+    clearance: float = 2.0
+
+    def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives,
+                 filled_primitives, fill_history):
+        pruned = ("pruned", coverage_counts(filled_primitives, grid) > 0)
+        return {"metrics": self._score(reference, sdf, grid, frame, primitives,
+                                       unbudgeted_primitives, causes=[pruned],
+                                       unfilled=np.asarray(fill_history.unfilled),
+                                       reasons=REASONS, clearance=self.clearance)}

@@ -33,3 +33,4 @@ PRIOR_OWNER = Key("prior_owner", np.ndarray, "update history of the SDF the fill
 FILLED_PRIMITIVES = Key("filled_primitives", tuple, "primitives before pruning")
 MERGED_PARTS = Key("merged_parts", np.ndarray, "(r,r,r) int32 part labels after merging")
 PRUNED_PRIMITIVES = Key("pruned_primitives", tuple, "primitives after pruning")
+UNBUDGETED_PRIMITIVES = Key("unbudgeted_primitives", tuple, "primitives before the budget")

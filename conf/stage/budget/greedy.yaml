@@ -1,0 +1,16 @@
+# At most max_primitives primitives (top-level `max_primitives`; null: pass-through):
+# greedily drop one or merge two neighbours into one refitted superquadric, whichever
+# costs the least voxel IoU, until the budget is met.
+_target_: lightsq.stages.budget.GreedyBudget
+max_primitives: ${max_primitives}
+# Fit settings of the merged primitives: the shared `fit` block of config.yaml.
+w: ${fit.w}
+C: ${fit.C}
+normalized_pdf: ${fit.normalized_pdf}
+n_iter: ${fit.n_iter}
+lm_steps: ${fit.lm_steps}
+tau_start: ${fit.tau_start}
+tau_end: ${fit.tau_end}
+band: ${fit.band}
+reach: 2.0     # merge only primitives this close (voxels)
+max_fits: 4    # new merge fits per step (the likeliest cheap merges first)

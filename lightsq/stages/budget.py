@@ -1,0 +1,55 @@
+"""budget: at most ``max_primitives`` primitives, greedily dropped or merged by IoU cost.
+
+The node sits after a pipeline's last primitive-producing node; with ``max_primitives``
+null it passes the primitives through unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ..geometry.budget import BudgetConfig, reduce_to_budget
+from ..pipeline import Stage
+from ..primitives import Primitive
+from . import keys
+from .fitparams import FitParams
+
+
+@dataclass(frozen=True)
+class GreedyBudget(FitParams, Stage):
+    """Drop a primitive or merge two neighbours (refitted), cheapest IoU first, until at
+    most ``max_primitives`` are left (``None``: off).
+
+    ``reach`` (voxels): merge only primitives this close; ``max_fits``: new merge fits per
+    step. A merged primitive keeps the stage and category of the source listed first.
+    Primitives are renumbered ``0..N-1`` in the order of their first source.
+    """
+
+    inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)
+    outputs = (keys.PRIMITIVES,)
+    version = 1
+
+    max_primitives: int | None = None
+    reach: float = 2.0
+    max_fits: int = 4
+
+    def __call__(self, unbudgeted_primitives, sdf, grid):
+        prims = tuple(unbudgeted_primitives)
+        if self.max_primitives is None:
+            return {"primitives": prims}
+        cfg = BudgetConfig(self.max_primitives, self.fit_config(), self.reach, self.max_fits)
+        with threadpool_limits(1):  # small repeated LM solves, as in the fill
+            kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
+        out = []
+        for params, sources in kept:
+            first = prims[sources[0]]
+            if len(sources) == 1:
+                out.append(dataclasses.replace(first, id=len(out)))
+            else:
+                out.append(Primitive.make(len(out), *params, stage=first.stage,
+                                          category=first.category))
+        return {"primitives": tuple(out)}

@@ -1,0 +1,84 @@
+"""The primitive budget: at most K primitives, IoU never lower for a larger K, merges."""
+
+import numpy as np
+import pytest
+
+from lightsq import shapes
+from lightsq.geometry.budget import BudgetConfig, reduce_to_budget
+from lightsq.geometry.fit import FitConfig
+from lightsq.geometry.grid import Grid
+from lightsq.metrics.volume import voxel_iou
+from lightsq.primitives import Primitive
+from lightsq.stages.budget import GreedyBudget
+
+GRID = Grid(32)
+FIT = FitConfig(n_iter=6)  # short merge fits keep the test fast
+
+
+def _sdf(parts):
+    return shapes.union_sdf(GRID.centers(), parts)[0].reshape(GRID.shape).astype(np.float32)
+
+
+def _iou(sdf, params):
+    return voxel_iou(sdf < 0, [Primitive.make(i, *p) for i, p in enumerate(params)], GRID)
+
+
+@pytest.fixture(scope="module")
+def table_pieces():
+    """The table's parts with its top cut in two halves along x: six primitives."""
+    parts = shapes.table()
+    top = parts[0]
+    halves = [shapes.part(top[0], [0.4, 0.5, 0.08], [sx * 0.4, 0, 0]) for sx in (-1, 1)]
+    return _sdf(parts), halves + parts[1:]
+
+
+@pytest.fixture(scope="module")
+def reduced(table_pieces):
+    sdf, pieces = table_pieces
+    return {k: reduce_to_budget(pieces, sdf, GRID, BudgetConfig(k, FIT)) for k in (1, 2, 3, 5)}
+
+
+def test_at_most_k_primitives_and_iou_never_lower_for_a_larger_budget(table_pieces, reduced):
+    sdf, pieces = table_pieces
+    ious = []
+    for k, kept in reduced.items():
+        assert 1 <= len(kept) <= k
+        ious.append(_iou(sdf, [p for p, _ in kept]))
+    assert ious == sorted(ious)
+    # Each input stands for one output at most (dropped ones for none).
+    for kept in reduced.values():
+        used = [s for _, src in kept for s in src]
+        assert len(used) == len(set(used)) and set(used) <= set(range(len(pieces)))
+
+
+def test_the_two_halves_of_the_top_merge_before_a_leg_is_lost(table_pieces, reduced):
+    sdf, pieces = table_pieces
+    kept = reduced[5]
+    assert (0, 1) in [src for _, src in kept]  # the halves, refitted as one
+    # The refitted top covers at least what the two halves did (their cut corners too).
+    assert _iou(sdf, [p for p, _ in kept]) >= _iou(sdf, pieces)
+
+
+def test_deterministic(table_pieces, reduced):
+    sdf, pieces = table_pieces
+    again = reduce_to_budget(pieces, sdf, GRID, BudgetConfig(3, FIT))
+    assert [src for _, src in again] == [src for _, src in reduced[3]]
+    for (a, _), (b, _) in zip(again, reduced[3]):
+        assert all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def test_a_primitive_mostly_outside_is_dropped_even_within_budget(table_pieces):
+    sdf, pieces = table_pieces
+    stray = shapes.part([1, 1], [0.2, 0.2, 0.2], [0, 0, 0.7])  # floats above the table
+    kept = reduce_to_budget(pieces + [stray], sdf, GRID, BudgetConfig(10, FIT))
+    used = {s for _, src in kept for s in src}
+    assert len(pieces) not in used and used == set(range(len(pieces)))
+
+
+def test_stage_passes_through_without_a_budget_and_renumbers_with_one(table_pieces):
+    sdf, pieces = table_pieces
+    prims = tuple(Primitive.make(i, *p, stage="block") for i, p in enumerate(pieces))
+    assert GreedyBudget()(prims, sdf, GRID)["primitives"] == prims
+    out = GreedyBudget(max_primitives=2, n_iter=4)(prims, sdf, GRID)["primitives"]
+    assert [p.id for p in out] == list(range(len(out))) and len(out) <= 2
+    assert {p.stage for p in out} == {"block"}
