@@ -1,0 +1,77 @@
+"""Side by side: this checkout against another source tree of lightsq, mesh by mesh.
+
+    python -m lightsq.bench.compare --baseline ../lightsq-old MESH... [--pipeline lightsq]
+        [--override KEY=VALUE ...]
+
+``--baseline`` is a source tree (a checkout of an older commit, say); it runs with this
+environment's packages. Each mesh runs once with each tree, alternating, each run a fresh
+process without the stage cache, one at a time, so both see the same machine. Prints
+per mesh the wall seconds (loading and every stage, as ``metrics.json`` counts them),
+their ratio, IoU and N of both, and the medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from ..overrides import quote
+
+_JOB = """
+import json, sys
+from lightsq.api import load_config
+from lightsq.app import run_job
+cfg = load_config(sys.argv[1], ["input=" + sys.argv[2], "cache.enabled=false", *sys.argv[3:]])
+m = run_job(cfg, None).metrics
+print(json.dumps({k: m[k] for k in ("wall_seconds", "N", "iou", "cd", "overlap_rate")}))
+"""
+
+
+def run_one(tree: Path | None, pipeline: str, mesh: str, overrides=()) -> dict:
+    """One job in a fresh process, importing lightsq from ``tree`` (None: this one)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([str(tree), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    out = subprocess.run([sys.executable, "-c", _JOB, pipeline, quote(str(Path(mesh).resolve())),
+                          *overrides], env=env, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"{mesh}: the job failed: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("meshes", nargs="+")
+    ap.add_argument("--baseline", type=Path, required=True, help="source tree to compare with")
+    ap.add_argument("--pipeline", default="lightsq")
+    ap.add_argument("--override", nargs="*", default=[], help="overrides of both runs")
+    args = ap.parse_args(argv)
+    if not (args.baseline / "lightsq" / "__init__.py").is_file():
+        ap.exit(1, f"lightsq.bench.compare: {args.baseline}: not a lightsq source tree\n")
+    ratios, base_s, new_s = [], [], []
+    print("| mesh | baseline s | this s | ratio | IoU | N |\n|---|---|---|---|---|---|")
+    for mesh in args.meshes:
+        try:
+            b = run_one(args.baseline, args.pipeline, mesh, args.override)
+            n = run_one(None, args.pipeline, mesh, args.override)
+        except RuntimeError as err:
+            ap.exit(1, f"lightsq.bench.compare: {err}\n")
+        ratios.append(n["wall_seconds"] / b["wall_seconds"])
+        base_s.append(b["wall_seconds"])
+        new_s.append(n["wall_seconds"])
+        print(f"| {Path(mesh).name} | {b['wall_seconds']:.2f} | {n['wall_seconds']:.2f} | "
+              f"{ratios[-1]:.2f} | {b['iou']:.3f} → {n['iou']:.3f} | {b['N']} → {n['N']} |",
+              flush=True)
+    print(f"\nmedian seconds {statistics.median(base_s):.2f} → {statistics.median(new_s):.2f} "
+          f"(ratio of medians {statistics.median(new_s) / statistics.median(base_s):.2f}, "
+          f"median ratio {statistics.median(ratios):.2f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
