@@ -1,6 +1,6 @@
 """Typed records for the results: primitives and the normalization frame.
 
-They mirror the ``lightsq/primitives@1`` JSON format field by field.
+They mirror the ``lightsq/primitives@2`` JSON format field by field.
 """
 
 from __future__ import annotations
@@ -13,18 +13,38 @@ STAGES = ("block", "regrow", "fill", "multiscale")
 CATEGORIES = ("main", "connector", "offcut")
 
 
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
 @dataclass(frozen=True)
 class Frame:
-    """Normalization: ``world = center + scale * p`` for a normalized point ``p``."""
+    """Normalization: ``world = center + scale * R p`` for a normalized point ``p``.
+
+    ``rotation`` ``R`` (rows listed) turns the canonical axes the grid was laid along
+    (``lightsq.stages.canonicalize``) back to the input's; its columns are those axes in
+    the input's coordinates. It is the identity when the input was not turned.
+    """
 
     center: tuple[float, float, float]
     scale: float
+    rotation: tuple[tuple[float, float, float], ...] = IDENTITY
+
+    @property
+    def R(self) -> np.ndarray:
+        return np.asarray(self.rotation, dtype=np.float64)
+
+    def record(self) -> dict:
+        """The JSON form, as in ``primitives.json`` and the glTF scenes' ``extras``."""
+        return {"center": [float(c) for c in self.center], "scale": float(self.scale),
+                "rotation": [[float(v) for v in row] for row in self.rotation]}
 
     def to_world(self, p: np.ndarray) -> np.ndarray:
-        return np.asarray(self.center) + self.scale * np.asarray(p, dtype=np.float64)
+        """Normalized points ``(..., 3)`` to the input's coordinates."""
+        return np.asarray(self.center) + self.scale * (np.asarray(p, dtype=np.float64) @ self.R.T)
 
     def to_normalized(self, x: np.ndarray) -> np.ndarray:
-        return (np.asarray(x, dtype=np.float64) - np.asarray(self.center)) / self.scale
+        """Input points ``(..., 3)`` to the normalized frame."""
+        return ((np.asarray(x, dtype=np.float64) - np.asarray(self.center)) @ self.R) / self.scale
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ Writer
 ------
 :func:`primitives_glb` writes one mesh and one node per primitive, named
 ``sq_<id>_<stage>``, each with its own PBR material. Vertices are baked in the *input
-mesh's* coordinates (``world = center + scale * p``) and every node has the identity
+mesh's* coordinates (``world = center + scale * R_f p``,
+``R_f`` the frame's rotation) and every node has the identity
 transform, so the file overlays the input even in viewers that ignore node transforms.
 Each node's ``extras`` hold the primitive's parameters in the normalized frame; the
 scene's ``extras`` hold the frame.
@@ -104,8 +105,6 @@ def primitives_glb(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) -
         A GLB with one node, mesh and material per primitive (in input coordinates).
     """
     frame = abstraction.frame
-    center = np.asarray(frame.center, dtype=np.float64)
-    s = float(frame.scale)
     blob = bytearray()
     views, accessors, meshes, nodes, materials = [], [], [], [], []
 
@@ -117,7 +116,7 @@ def primitives_glb(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) -
 
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
-        v = center + s * v
+        v = frame.to_world(v)
         n = _vertex_normals(v, f)
         pos32 = v.astype(np.float32)
         acc = len(accessors)
@@ -144,7 +143,7 @@ def primitives_glb(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) -
         "asset": {"version": "2.0", "generator": "lightsq"},
         "scene": 0,
         "scenes": [{"name": "lightsq", "nodes": list(range(len(nodes))),
-                    "extras": {"frame": {"center": [float(c) for c in center], "scale": s}}}],
+                    "extras": {"frame": frame.record()}}],
         "nodes": nodes, "meshes": meshes, "materials": materials,
         "accessors": accessors, "bufferViews": views,
     }

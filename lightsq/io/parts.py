@@ -221,7 +221,7 @@ class _Builder:
 def _scene(abstraction: Abstraction, nodes: list[dict], n_faces: int, source: str) -> dict:
     frame = abstraction.frame
     scene = {"name": "lightsq parts", "extras": {
-        "frame": {"center": [float(c) for c in frame.center], "scale": float(frame.scale)},
+        "frame": frame.record(),
         "source": source, "faces": int(n_faces)}}
     if nodes:
         scene["nodes"] = list(range(len(nodes)))

@@ -26,9 +26,10 @@ MESHES = "meshes"
 
 def world_primitives(abstraction: Abstraction) -> list[tuple]:
     """Each primitive's ``(shape, scale, rotation, translation)`` in the input's coordinates
-    (``world = center + s p``: scales by ``s``, centres mapped, axes unchanged)."""
+    (``world = center + s R_f p``: scales by ``s``, centres mapped, axes turned by the
+    frame's rotation ``R_f``)."""
     frame = abstraction.frame
-    return [(p.eps, frame.scale * p.a, p.R, frame.to_world(p.t)) for p in abstraction.primitives]
+    return [(p.eps, frame.scale * p.a, frame.R @ p.R, frame.to_world(p.t)) for p in abstraction.primitives]
 
 
 def body_mass(abstraction: Abstraction, density: float) -> MassProperties:

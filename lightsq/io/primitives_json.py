@@ -1,17 +1,20 @@
-"""The ``lightsq/primitives@1`` file: deterministic writer and validating reader.
+"""The ``lightsq/primitives@2`` file: deterministic writer and validating reader.
 
-Layout (the JSON Schema is ``lightsq/io/schema/primitives@1.json``)::
+Layout (the JSON Schema is ``lightsq/io/schema/primitives@2.json``)::
 
-    {"format": "lightsq/primitives@1",
-     "frame": {"center": [cx, cy, cz], "scale": s},
+    {"format": "lightsq/primitives@2",
+     "frame": {"center": [cx, cy, cz], "scale": s,
+               "rotation": [[f00, f01, f02], [f10, f11, f12], [f20, f21, f22]]},
      "primitives": [{"id": 0, "shape": [e1, e2], "scale": [ax, ay, az],
                      "rotation": [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]],
                      "translation": [tx, ty, tz], "stage": "fill", "category": "main"}]}
 
-Primitives live in the normalized frame (``world = center + scale * p``); the columns of
-``rotation`` are the primitive's axes. Beyond the schema the reader checks that every
-rotation is orthonormal with determinant +1 (within :data:`ROTATION_TOL`) and that ids are
-unique, and reports the first problem found with its JSON path.
+Primitives live in the normalized frame (``world = center + scale * F p``, ``F`` the
+frame's rotation: its columns are the canonical axes the grid was laid along, in the
+input's coordinates); the columns of a primitive's ``rotation`` are its axes. Beyond the
+schema the reader checks that every rotation is orthonormal with determinant +1 (within
+:data:`ROTATION_TOL`) and that ids are unique, and reports the first problem found with its
+JSON path. It still reads ``lightsq/primitives@1`` files (no frame rotation: the identity).
 """
 
 from __future__ import annotations
@@ -25,17 +28,20 @@ import jsonschema
 import numpy as np
 
 from lightsq.errors import InputError
-from lightsq.primitives import Abstraction, Frame, Primitive
+from lightsq.primitives import IDENTITY, Abstraction, Frame, Primitive
 
-FORMAT = "lightsq/primitives@1"
+FORMAT = "lightsq/primitives@2"
+#: Every format the reader accepts, oldest first; the writer writes the last.
+FORMATS = ("lightsq/primitives@1", FORMAT)
 ROTATION_TOL = 1e-6
 _KEYS = ("id", "shape", "scale", "rotation", "translation", "stage", "category")
 
 
-@lru_cache(maxsize=1)
-def schema() -> dict:
-    """The JSON Schema (draft 2020-12) of the format."""
-    text = resources.files("lightsq.io").joinpath("schema", "primitives@1.json").read_text("utf-8")
+@lru_cache(maxsize=len(FORMATS))
+def schema(fmt: str = FORMAT) -> dict:
+    """The JSON Schema (draft 2020-12) of format ``fmt`` (one of :data:`FORMATS`)."""
+    name = fmt.split("/", 1)[1] + ".json"
+    text = resources.files("lightsq.io").joinpath("schema", name).read_text("utf-8")
     return json.loads(text)
 
 
@@ -52,7 +58,7 @@ def _dump(obj) -> str:
 
 
 def dumps_primitives(abstraction: Abstraction) -> str:
-    """Serialise an abstraction as ``lightsq/primitives@1`` text.
+    """Serialise an abstraction as ``lightsq/primitives@2`` text.
 
     The output is byte-identical for identical input: fixed key order, floats written
     with ``repr``, one primitive per line, a trailing newline.
@@ -62,8 +68,9 @@ def dumps_primitives(abstraction: Abstraction) -> str:
     ValueError
         If a number is NaN or infinite.
     """
-    frame = abstraction.frame
-    head = {"center": [_num(c) for c in frame.center], "scale": _num(frame.scale)}
+    head = abstraction.frame.record()
+    for v in [*head["center"], head["scale"], *np.ravel(head["rotation"])]:
+        _num(v)
     lines = ["{", f'  "format": {_dump(FORMAT)},', f'  "frame": {_dump(head)},']
     rows = []
     for p in abstraction.primitives:
@@ -123,22 +130,35 @@ def _sort_key(err: jsonschema.ValidationError):
     return tuple((0, p, "") if isinstance(p, int) else (1, 0, str(p)) for p in err.absolute_path)
 
 
+def _rotation_problem(rotation, where: str) -> str | None:
+    R = np.asarray(rotation, dtype=np.float64)
+    dev = float(np.abs(R.T @ R - np.eye(3)).max())
+    if dev > ROTATION_TOL:
+        return f"{where}: not orthonormal (max |R^T R - I| = {dev:.3g} > {ROTATION_TOL:g})"
+    det = float(np.linalg.det(R))
+    if abs(det - 1.0) > ROTATION_TOL:
+        return f"{where}: determinant is {det:.6g}, must be +1 (a reflection is not a rotation)"
+    return None
+
+
 def _problem(doc) -> str | None:
     """The first problem of a parsed document, or None when it is valid."""
-    validator = jsonschema.Draft202012Validator(schema())
+    # An unknown format is judged by the newest schema, which names the format it wants.
+    known = isinstance(doc, dict) and doc.get("format") in FORMATS
+    validator = jsonschema.Draft202012Validator(schema(doc["format"] if known else FORMAT))
     errors = sorted(validator.iter_errors(doc), key=_sort_key)
     if errors:
         err = errors[0]
         return f"{_where(err.absolute_path)}: {_explain(err)}"
+    if "rotation" in doc["frame"]:
+        problem = _rotation_problem(doc["frame"]["rotation"], "frame.rotation")
+        if problem:
+            return problem
     seen: dict[int, int] = {}
     for i, rec in enumerate(doc["primitives"]):
-        R = np.asarray(rec["rotation"], dtype=np.float64)
-        dev = float(np.abs(R.T @ R - np.eye(3)).max())
-        if dev > ROTATION_TOL:
-            return f"primitives[{i}].rotation: not orthonormal (max |R^T R - I| = {dev:.3g} > {ROTATION_TOL:g})"
-        det = float(np.linalg.det(R))
-        if abs(det - 1.0) > ROTATION_TOL:
-            return f"primitives[{i}].rotation: determinant is {det:.6g}, must be +1 (a reflection is not a rotation)"
+        problem = _rotation_problem(rec["rotation"], f"primitives[{i}].rotation")
+        if problem:
+            return problem
         if rec["id"] in seen:
             return f"primitives[{i}].id: duplicate id {rec['id']} (also primitives[{seen[rec['id']]}])"
         seen[rec["id"]] = i
@@ -150,7 +170,8 @@ def _reject_constant(name: str):
 
 
 def loads_primitives(text: str, path="<string>") -> Abstraction:
-    """Parse and validate ``lightsq/primitives@1`` text; ``path`` names it in errors.
+    """Parse and validate ``primitives.json`` text (any of :data:`FORMATS`); ``path`` names
+    it in errors.
 
     Raises
     ------
@@ -168,7 +189,8 @@ def loads_primitives(text: str, path="<string>") -> Abstraction:
     if problem:
         raise InputError(path, problem)
     fr = doc["frame"]
-    frame = Frame(center=tuple(float(c) for c in fr["center"]), scale=float(fr["scale"]))
+    frame = Frame(center=tuple(float(c) for c in fr["center"]), scale=float(fr["scale"]),
+                  rotation=tuple(tuple(float(v) for v in row) for row in fr.get("rotation", IDENTITY)))
     prims = tuple(Primitive.make(*(rec[k] for k in _KEYS)) for rec in doc["primitives"])
     return Abstraction(frame=frame, primitives=prims)
 

@@ -2,7 +2,8 @@
 
 Layout::
 
-    /lightsq                      Xform, the default prim; lightsq:frameCenter, lightsq:frameScale
+    /lightsq                      Xform, the default prim; lightsq:frameCenter, lightsq:frameScale,
+                                  lightsq:frameRotation (matrix3d, the JSON frame's rows)
         /sq_<id>_<stage>          Mesh, one per superquadric, tessellated in the input's coordinates
 
 Each superquadric prim carries its parameters as custom attributes, exactly as in
@@ -10,7 +11,7 @@ Each superquadric prim carries its parameters as custom attributes, exactly as i
 ε1 ε2), ``lightsq:scale`` (double3), ``lightsq:rotation`` (matrix3d, the same rows as the
 JSON, so its columns are the primitive's axes), ``lightsq:translation`` (double3),
 ``lightsq:stage`` and ``lightsq:category`` (tokens), and ``lightsq:volume`` (double, in the
-input's units³). Points are baked in the input's coordinates (``world = center + scale·p``)
+input's units³). Points are baked in the input's coordinates (``world = center + scale·R_f p``)
 with identity transforms, so the stage overlays the input mesh like ``primitives.glb``;
 the stage says ``upAxis = "Y"`` as glTF does, since the input's own up axis is unknown.
 
@@ -52,14 +53,15 @@ def primitives_usda(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) 
     out = ["#usda 1.0", "(", f'    defaultPrim = "{ns}"', '    upAxis = "Y"', ")", "",
            f'def Xform "{ns}"', "{",
            f"    custom double3 {ns}:frameCenter = {_tuple(center)}",
-           f"    custom double {ns}:frameScale = {_num(s)}"]
+           f"    custom double {ns}:frameScale = {_num(s)}",
+           f"    custom matrix3d {ns}:frameRotation = ( {', '.join(_tuple(row) for row in frame.rotation)} )"]
     counts = indices = None
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
         if indices is None:  # the triangles depend on the resolution only: text made once
             counts = ", ".join(["3"] * len(f))
             indices = ", ".join(map(str, f.ravel().tolist()))
-        v = (center + s * v).astype(np.float32)
+        v = frame.to_world(v).astype(np.float32)
         rot = ", ".join(_tuple(row) for row in prim.rotation)
         volume = superquadric.volume(prim.shape, prim.scale) * s ** 3
         out += ["", f'    def Mesh "sq_{prim.id}_{prim.stage}"', "    {",

@@ -15,7 +15,7 @@ CD and EMD are measured in the *evaluation frame*: the input's bounding box cent
 the origin with its longest side 2, ``y = (x - c) / h`` (``c`` the bbox centre, ``h`` half
 its longest side). That is independent of the pipeline's normalization, so numbers are
 comparable across methods. Primitives are tessellated in the normalized frame, mapped to
-the input's coordinates by the frame (``x = center + scale * p``) and then to the
+the input's coordinates by the frame (``x = center + scale * R p``) and then to the
 evaluation frame.
 """
 
@@ -116,9 +116,9 @@ def score(reference: Reference, mesh_inside: np.ndarray, primitives: Sequence[Pr
     if len(pf) == 0:
         out.update(cd=float("inf"), emd=float("inf"))
         return out
-    # Normalized p -> input x = center + scale p -> evaluation frame (x - c) / h.
+    # Normalized p -> input x = center + scale R p -> evaluation frame (x - c) / h.
     c, h = reference.center, reference.half
-    pv = (np.asarray(frame.center) - c) / h + (float(frame.scale) / h) * pv
+    pv = (frame.to_world(pv) - c) / h
     a = reference.points
     b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
     out["cd"] = chamfer_distance(a, b)

@@ -16,6 +16,11 @@ from lightsq.io import load_mesh, primitives_glb
 from lightsq.primitives import Abstraction, Frame, Primitive
 
 
+#: A turned frame (canonicalize's rotation): outputs must apply it.
+FRAME_TURN = tuple(tuple(float(v) for v in row)
+                   for row in Rotation.from_euler("xyz", [30, 45, 20], degrees=True).as_matrix())
+
+
 def _abstraction(n=3) -> Abstraction:
     prims = tuple(
         Primitive.make(id=2 * i + 1, shape=(0.3 + 0.5 * i, 1.0), scale=(0.3, 0.2, 0.1 + 0.05 * i),
@@ -23,7 +28,7 @@ def _abstraction(n=3) -> Abstraction:
                        translation=(0.5 * i - 0.5, 0.1, 0.0), stage=("block", "regrow", "fill")[i % 3],
                        category=("main", "connector", "offcut")[i % 3])
         for i in range(n))
-    return Abstraction(frame=Frame(center=(10.0, -3.0, 2.0), scale=2.5), primitives=prims)
+    return Abstraction(frame=Frame(center=(10.0, -3.0, 2.0), scale=2.5, rotation=FRAME_TURN), primitives=prims)
 
 
 def _read_glb(data: bytes):
@@ -58,7 +63,8 @@ def test_glb_structure_positions_and_extras():
     assert doc["asset"]["version"] == "2.0"
     nodes = [doc["nodes"][i] for i in doc["scenes"][doc["scene"]]["nodes"]]
     assert [n["name"] for n in nodes] == ["sq_1_block", "sq_3_regrow", "sq_5_fill"]
-    assert doc["scenes"][0]["extras"]["frame"] == {"center": [10.0, -3.0, 2.0], "scale": 2.5}
+    assert doc["scenes"][0]["extras"]["frame"] == {"center": [10.0, -3.0, 2.0], "scale": 2.5,
+                                                   "rotation": [list(r) for r in FRAME_TURN]}
     colours = set()
     for node, prim in zip(nodes, ab.primitives):
         assert "matrix" not in node and "translation" not in node  # vertices are baked
@@ -73,12 +79,12 @@ def test_glb_structure_positions_and_extras():
         nrm = accessor(gp["attributes"]["NORMAL"])
         idx = accessor(gp["indices"])
         v, f = superquadric.tessellate(*prim.params(), n_lat=12, n_lon=20)
-        world = np.asarray(ab.frame.center) + ab.frame.scale * v  # input coordinates
+        world = np.asarray(ab.frame.center) + ab.frame.scale * v @ np.asarray(FRAME_TURN).T  # input coordinates
         np.testing.assert_allclose(pos, world, atol=1e-5)
         np.testing.assert_array_equal(idx.reshape(-1, 3), f)
         np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0, atol=1e-5)
         # Normals point outwards: away from the primitive's centre.
-        centre = np.asarray(ab.frame.center) + ab.frame.scale * prim.t
+        centre = ab.frame.to_world(prim.t)
         assert (np.sum(nrm * (pos - centre), axis=1) > 0).mean() > 0.99
         acc = doc["accessors"][gp["attributes"]["POSITION"]]
         np.testing.assert_allclose(acc["min"], pos.min(axis=0))

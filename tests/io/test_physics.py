@@ -84,3 +84,14 @@ def test_physics_true_writes_the_models_into_the_run_folder(tmp_path):
     assert model.ngeom == len(meshes)
     assert model.body_mass[1] == pytest.approx(body_mass(job.abstraction, DENSITY).mass, rel=1e-6)
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["N"] == len(meshes)
+
+
+def test_a_turned_frame_turns_the_body_with_it():
+    table = _table()
+    Q = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # canonical axes in input coords
+    turned = Abstraction(Frame(table.frame.center, table.frame.scale, tuple(map(tuple, Q))), table.primitives)
+    plain, body = body_mass(table, DENSITY), body_mass(turned, DENSITY)
+    assert body.mass == pytest.approx(plain.mass)
+    c = np.asarray(table.frame.center)
+    np.testing.assert_allclose(body.center, c + Q @ (plain.center - c), atol=1e-9)
+    np.testing.assert_allclose(body.inertia, Q @ plain.inertia @ Q.T, atol=1e-9)

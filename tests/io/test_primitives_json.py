@@ -11,8 +11,10 @@ from scipy.spatial.transform import Rotation
 
 from lightsq.errors import InputError
 from lightsq.io import dumps_primitives, load_primitives
-from lightsq.io.primitives_json import schema
-from lightsq.primitives import CATEGORIES, STAGES, Abstraction, Frame, Primitive
+from lightsq.io.primitives_json import FORMATS, schema
+from lightsq.primitives import CATEGORIES, IDENTITY, STAGES, Abstraction, Frame, Primitive
+
+TURN = Rotation.from_euler("xyz", [30, 45, 20], degrees=True).as_matrix()
 
 
 def _abstraction() -> Abstraction:
@@ -23,7 +25,9 @@ def _abstraction() -> Abstraction:
             id=10 + i, shape=(0.1 + 0.35 * i, 1.9 - 0.3 * i), scale=(0.1 * (i + 1), 0.2, 1 / 3),
             rotation=R, translation=(0.1 * i, -0.5, 2.0 / 7), stage=STAGES[i % 4],
             category=CATEGORIES[i % 3]))
-    return Abstraction(frame=Frame(center=(1.5, -0.25, 1e-3), scale=0.123456789), primitives=tuple(prims))
+    frame = Frame(center=(1.5, -0.25, 1e-3), scale=0.123456789,
+                  rotation=tuple(tuple(float(v) for v in row) for row in TURN))
+    return Abstraction(frame=frame, primitives=tuple(prims))
 
 
 def test_dump_is_deterministic_and_valid():
@@ -34,7 +38,9 @@ def test_dump_is_deterministic_and_valid():
     doc = json.loads(text)
     jsonschema.Draft202012Validator(schema()).validate(doc)
     assert list(doc) == ["format", "frame", "primitives"]
-    assert doc["format"] == "lightsq/primitives@1"
+    assert doc["format"] == "lightsq/primitives@2"
+    assert list(doc["frame"]) == ["center", "scale", "rotation"]
+    np.testing.assert_array_equal(doc["frame"]["rotation"], TURN)
     assert list(doc["primitives"][0]) == ["id", "shape", "scale", "rotation", "translation", "stage", "category"]
 
 
@@ -45,6 +51,23 @@ def test_round_trip_is_exact(tmp_path):
     back = load_primitives(path)
     assert back == ab  # floats written with repr read back bit for bit
     assert dumps_primitives(back) == path.read_text()
+
+
+def test_version_1_files_are_still_read_with_an_unturned_frame(tmp_path):
+    doc = json.loads(dumps_primitives(_abstraction()))
+    doc["format"] = "lightsq/primitives@1"
+    del doc["frame"]["rotation"]
+    jsonschema.Draft202012Validator(schema("lightsq/primitives@1")).validate(doc)
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(doc))
+    back = load_primitives(path)
+    assert back.frame.rotation == IDENTITY
+    assert back.primitives == _abstraction().primitives
+    # a version 2 frame must carry its rotation; a version 1 frame must not
+    doc["format"] = "lightsq/primitives@2"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="frame: missing required key 'rotation'"):
+        load_primitives(path)
 
 
 def test_empty_abstraction_round_trips(tmp_path):
@@ -61,9 +84,11 @@ def test_non_finite_numbers_are_not_written():
         dumps_primitives(bad)
 
 
-def test_schema_is_valid_and_matches_the_dataclass_vocabularies():
-    jsonschema.Draft202012Validator.check_schema(schema())
-    props = schema()["$defs"]["primitive"]["properties"]
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_schema_is_valid_and_matches_the_dataclass_vocabularies(fmt):
+    jsonschema.Draft202012Validator.check_schema(schema(fmt))
+    assert schema(fmt)["properties"]["format"]["const"] == fmt
+    props = schema(fmt)["$defs"]["primitive"]["properties"]
     assert tuple(props["stage"]["enum"]) == STAGES
     assert tuple(props["category"]["enum"]) == CATEGORIES
 
@@ -79,7 +104,10 @@ def _set_rotation(doc, i, R):
 
 
 BAD = {
-    "format": (lambda d: d.update(format="lightsq/primitives@2"), "format: must be 'lightsq/primitives@1'"),
+    "format": (lambda d: d.update(format="lightsq/primitives@3"), "format: must be 'lightsq/primitives@2'"),
+    "frame_reflection": (lambda d: d["frame"].update(rotation=np.diag([1.0, -1.0, 1.0]).tolist()),
+                         "frame.rotation: determinant is -1"),
+    "frame_rotation_shape": (lambda d: d["frame"]["rotation"].pop(), "frame.rotation: must have at least 3"),
     "negative_scale": (lambda d: d["primitives"][3]["scale"].__setitem__(1, -0.5),
                        "primitives[3].scale[1]: must be > 0"),
     "zero_frame_scale": (lambda d: d["frame"].update(scale=0), "frame.scale: must be > 0"),

@@ -14,13 +14,18 @@ Usd = pytest.importorskip("pxr.Usd", reason="usd-core is not installed")
 from pxr import UsdGeom  # noqa: E402
 
 
+#: A turned frame (canonicalize's rotation): outputs must apply it.
+FRAME_TURN = tuple(tuple(float(v) for v in row)
+                   for row in Rotation.from_euler("xyz", [30, 45, 20], degrees=True).as_matrix())
+
+
 def _abstraction(n=4) -> Abstraction:
     prims = tuple(
         Primitive.make(i * 3, (0.2 + 0.4 * i, 1.0 - 0.2 * i), (0.3, 0.2 - 0.03 * i, 0.1 + 0.05 * i),
                        Rotation.from_rotvec([0.3 * i, -0.5, 0.2]).as_matrix(), (0.4 * i - 0.6, 0.1, -0.2),
                        ("block", "regrow", "fill", "multiscale")[i % 4], ("main", "connector", "offcut")[i % 3])
         for i in range(n))
-    return Abstraction(frame=Frame(center=(10.0, -3.0, 2.0), scale=2.5), primitives=prims)
+    return Abstraction(frame=Frame(center=(10.0, -3.0, 2.0), scale=2.5, rotation=FRAME_TURN), primitives=prims)
 
 
 def test_usda_opens_with_pxr_and_holds_every_superquadric_with_its_parameters(tmp_path):
@@ -33,6 +38,8 @@ def test_usda_opens_with_pxr_and_holds_every_superquadric_with_its_parameters(tm
     root = stage.GetDefaultPrim()
     assert tuple(root.GetAttribute("lightsq:frameCenter").Get()) == ab.frame.center
     assert root.GetAttribute("lightsq:frameScale").Get() == ab.frame.scale
+    turn = root.GetAttribute("lightsq:frameRotation").Get()
+    assert np.array_equal([[turn[i][j] for j in range(3)] for i in range(3)], FRAME_TURN)
     found = [p for p in stage.Traverse() if p.HasAttribute("lightsq:id")]
     assert len(found) == len(ab.primitives)
     for prim, usd in zip(ab.primitives, found, strict=True):
@@ -50,7 +57,8 @@ def test_usda_opens_with_pxr_and_holds_every_superquadric_with_its_parameters(tm
         mesh = UsdGeom.Mesh(usd)
         points = np.asarray(mesh.GetPointsAttr().Get())
         v, f = superquadric.tessellate(*prim.params(), n_lat=10, n_lon=16)
-        assert np.allclose(points, ab.frame.to_world(v), atol=1e-5)
+        world = np.asarray(ab.frame.center) + ab.frame.scale * v @ np.asarray(FRAME_TURN).T
+        assert np.allclose(points, world, atol=1e-5)
         assert list(mesh.GetFaceVertexCountsAttr().Get()) == [3] * len(f)
         assert np.array_equal(np.asarray(mesh.GetFaceVertexIndicesAttr().Get()), f.ravel())
 
