@@ -20,7 +20,10 @@ def test_pipeline_composes_and_builds(pipeline):
     cfg = load_config(pipeline)
     assert cfg.pipeline.name == pipeline
     pipe = build_pipeline(cfg)
-    assert [n.name for n in pipe.topological_order()][0] == "voxelize"
+    assert [n.name for n in pipe.topological_order()][:3] == ["canonicalize", "voxelize", "orient"]
+    # voxelize samples the turned mesh; everything downstream reads the oriented frame
+    assert pipe.node("voxelize").inputs["mesh"] == "canonical_mesh"
+    assert pipe.producer("frame").name == "orient"
 
 
 @pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: f"{p.parent.name}/{p.stem}")

@@ -2,7 +2,9 @@
 # voxelize -> carving fill: Light-SQ without the structure stages (the paper's
 # "w/o structure-aware" ablation).
 defaults:
+  - /stage/canonicalize: min_box
   - /stage/voxelize: open3d
+  - /stage/orient: default
   - /stage/fill: carving
   - /stage/export: default
   - /stage/reference: default
@@ -13,7 +15,11 @@ pipeline:
   # Each node runs stage.<name>; `inputs`/`outputs` bind its ports to artifact names
   # (an unbound port reads or writes the artifact of its own name).
   nodes:
-    - {name: voxelize}
+    - {name: canonicalize}
+    - name: voxelize
+      inputs: {mesh: canonical_mesh}
+      outputs: {frame: canonical_frame}
+    - {name: orient}
     - {name: fill}
     - {name: export}
     - {name: reference}

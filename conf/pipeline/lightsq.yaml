@@ -3,7 +3,9 @@
 # residual pruning, joint refinement of all primitives, multiscale refinement of chosen
 # primitives.
 defaults:
+  - /stage/canonicalize: min_box
   - /stage/voxelize: open3d
+  - /stage/orient: default
   - /stage/slice_planes: saliency
   - /stage/convex_split: mcts
   - /stage/merge: adaptive
@@ -20,7 +22,11 @@ defaults:
 pipeline:
   name: lightsq
   nodes:
-    - {name: voxelize}
+    - {name: canonicalize}
+    - name: voxelize
+      inputs: {mesh: canonical_mesh}
+      outputs: {frame: canonical_frame}
+    - {name: orient}
     - {name: slice_planes}
     - {name: convex_split}
     - {name: merge}

@@ -2,7 +2,9 @@
 # The Marching-Primitives baseline (Liu et al., CVPR 2023) through the same DAG:
 # voxelize -> its own fill (outlier-prior weights, no carving).
 defaults:
+  - /stage/canonicalize: min_box
   - /stage/voxelize: open3d
+  - /stage/orient: default
   - /stage/fill: marching_primitives
   - /stage/export: default
   - /stage/reference: default
@@ -11,7 +13,11 @@ defaults:
 pipeline:
   name: mps
   nodes:
-    - {name: voxelize}
+    - {name: canonicalize}
+    - name: voxelize
+      inputs: {mesh: canonical_mesh}
+      outputs: {frame: canonical_frame}
+    - {name: orient}
     - {name: fill}
     - {name: export}
     - {name: reference}

@@ -1,7 +1,9 @@
 # @package _global_
 # One superquadric per merged part: block only, no regrow, no fill (Table 5, "One-per-CH").
 defaults:
+  - /stage/canonicalize: min_box
   - /stage/voxelize: open3d
+  - /stage/orient: default
   - /stage/slice_planes: saliency
   - /stage/convex_split: mcts
   - /stage/merge: adaptive
@@ -13,7 +15,11 @@ defaults:
 pipeline:
   name: one_per_hull
   nodes:
-    - {name: voxelize}
+    - {name: canonicalize}
+    - name: voxelize
+      inputs: {mesh: canonical_mesh}
+      outputs: {frame: canonical_frame}
+    - {name: orient}
     - {name: slice_planes}
     - {name: convex_split}
     - {name: merge}

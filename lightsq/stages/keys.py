@@ -13,7 +13,10 @@ from .history import FillHistory, PartGraph
 
 MESH = Key("mesh", Mesh, "input mesh in its own coordinates")
 SOURCE = Key("source", SourceFile, "the input file (path and content hash)")
-FRAME = Key("frame", Frame, "normalization: world = center + scale * p")
+CANONICAL_MESH = Key("canonical_mesh", Mesh, "input mesh turned into the canonical axes (vertices x R)")
+ORIENTATION = Key("orientation", np.ndarray, "(3,3) rotation: its columns are the canonical axes in input coordinates")
+CANONICAL_FRAME = Key("canonical_frame", Frame, "normalization of the canonical mesh: y = center + scale * p")
+FRAME = Key("frame", Frame, "normalization to the input: world = center + scale * R p")
 GRID = Key("grid", Grid, "voxel grid over [-1, 1]^3")
 SDF = Key("sdf", np.ndarray, "full (unclamped) SDF on the grid, negative inside")
 TSDF = Key("tsdf", np.ndarray, "SDF clamped to +-tau (Eq. 2)")

@@ -1,0 +1,14 @@
+# The axes of a near-minimum-volume bounding box (boxes flush with the largest convex hull
+# faces or along a principal axis), with a rule that keeps upright assets upright, first
+# match wins (V* the smallest box volume found):
+#   1. the input's axes when their box is within (1 + keep) V*;
+#   2. else, when the box rule 3 picks has an axis within keep_angle of an input axis,
+#      the best turn about that input axis (it stays where it is);
+#   3. else a principal box within (1 + keep) V* (a symmetric shape's symmetry axes),
+#      or the smallest box.
+# The result is ordered and signed closest to the input's axes.
+_target_: lightsq.stages.canonicalize.MinimumBox
+keep: 0.1         # relative box volume the input's axes (or principal axes) may lose
+tie: 0.001        # boxes within this relative volume tie; the one turning the input least wins
+keep_angle: 10.0  # degrees within which a tilted box's axis counts as an input axis
+max_normals: 64   # hull face directions tried, largest total area first

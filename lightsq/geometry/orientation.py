@@ -1,0 +1,217 @@
+"""Canonical orientation of a mesh: the rotation that lets axis-aligned stages see its parts
+squarely.
+
+Slice planes, the convex split's cuts and the voxel grid are all axis-aligned, so a shape
+turned in its file is cut differently from the same shape upright. These functions pick a
+rotation ``R`` (its columns are the canonical axes, in the input's coordinates; canonical
+coordinates are ``y = R^T x``) from a small candidate set:
+
+- the input's own axes;
+- the principal axes of the surface (area-weighted second moments);
+- boxes flush with a face of the convex hull: a minimum-volume bounding box has a face on a
+  hull face in most cases (O'Rourke 1985 shows it has two edges on hull faces; one face is
+  the usual case and a good approximation), and the hull face's normal plus the
+  smallest-area rectangle of the projection on that plane give the box's axes.
+
+Every rotation is reported closest to the input's axes (:func:`nearest_to_input`): a
+rotation and its column permutations and sign flips describe the same box, and the one
+with the largest trace turns the input the least.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+#: The 48 signed permutation matrices, in a fixed order (ties go to the first).
+_SIGNED_PERMUTATIONS = np.array([
+    np.eye(3)[:, list(perm)] * np.array(signs)
+    for perm in itertools.permutations(range(3))
+    for signs in itertools.product((1.0, -1.0), repeat=3)])
+
+
+def nearest_to_input(R: np.ndarray) -> np.ndarray:
+    """The column permutation and sign flip of ``R`` closest to the identity.
+
+    Parameters
+    ----------
+    R : (3, 3) float
+        Orthonormal; its columns are axes.
+
+    Returns
+    -------
+    (3, 3) float64
+        A rotation (determinant +1) with the same axes up to order and sign, of largest
+        trace; exact ties go to the first signed permutation in a fixed order.
+    """
+    cands = np.asarray(R, dtype=np.float64) @ _SIGNED_PERMUTATIONS  # (48, 3, 3)
+    ok = np.linalg.det(cands) > 0
+    trace = np.where(ok, np.round(np.trace(cands, axis1=1, axis2=2), 9), -np.inf)
+    return cands[int(np.argmax(trace))]
+
+
+def pca_axes(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Principal axes of the surface, largest variance first.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+
+    Returns
+    -------
+    (3, 3) float64
+        Columns: the eigenvectors of the area-weighted covariance of the face centroids.
+    """
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    c = tri.mean(axis=1)
+    w = area / max(area.sum(), 1e-300)
+    d = c - w @ c
+    _, vecs = np.linalg.eigh((d * w[:, None]).T @ d)
+    return vecs[:, ::-1]
+
+
+def box_volume(points: np.ndarray, R: np.ndarray) -> float:
+    """Volume of the bounding box of ``points`` ``(n, 3)`` along the columns of ``R``."""
+    y = np.asarray(points) @ R
+    return float(np.prod(y.max(axis=0) - y.min(axis=0)))
+
+
+def _plane_basis(normal: np.ndarray, anchor: np.ndarray) -> np.ndarray:
+    """``(3, 3)``: columns ``u, v, normal`` right-handed, ``u`` along ``anchor`` projected
+    onto the plane."""
+    u = anchor - (anchor @ normal) * normal
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(normal, u), normal], axis=1)
+
+
+def flush_boxes(points: np.ndarray, normal: np.ndarray, tie: float) -> list[tuple[float, np.ndarray]]:
+    """Bounding boxes of ``points`` with one axis along ``normal``, nearly smallest first.
+
+    The in-plane axes are each edge direction of the projection's 2-D hull (the smallest
+    rectangle has a side on a hull edge) and the input axis most perpendicular to
+    ``normal``, projected: for a round section, where every direction is nearly as good,
+    that one keeps the input's axes.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        Convex hull vertices.
+    normal : (3,) float
+        Unit vector.
+    tie : float
+        Boxes within ``(1 + tie)`` of this normal's smallest volume are all returned.
+
+    Returns
+    -------
+    list of (volume, (3, 3) rotation)
+    """
+    normal = np.asarray(normal, dtype=np.float64)
+    anchor = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    basis = _plane_basis(normal, anchor)
+    y = points @ basis
+    height = float(np.ptp(y[:, 2]))
+    uv = y[:, :2]
+    try:
+        ring = uv[ConvexHull(uv).vertices]
+        edges = np.roll(ring, -1, axis=0) - ring
+    except QhullError:  # collinear projection: the anchor direction is as good as any
+        ring, edges = uv, np.zeros((0, 2))
+    angles = np.concatenate([[0.0], np.arctan2(edges[:, 1], edges[:, 0]) % (np.pi / 2)])
+    c, s = np.cos(angles), np.sin(angles)
+    a = ring @ np.stack([c, s])            # (k, n_angles): extent along each direction
+    b = ring @ np.stack([-s, c])
+    areas = np.ptp(a, axis=0) * np.ptp(b, axis=0)
+    keep = np.flatnonzero(areas <= (1.0 + tie) * areas.min())
+    out = []
+    for i in keep:
+        turn = np.array([[c[i], -s[i], 0.0], [s[i], c[i], 0.0], [0.0, 0.0, 1.0]])
+        out.append((float(areas[i] * height), basis @ turn))
+    return out
+
+
+def _hull_normals(hull: ConvexHull, count: int) -> np.ndarray:
+    """The ``count`` hull face normals of largest total area (coplanar facets merged),
+    ``(k, 3)``, each up to sign."""
+    tri = hull.points[hull.simplices]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    n = hull.equations[:, :3]
+    n = n * np.where(n[np.arange(len(n)), np.argmax(np.abs(n), axis=1)] < 0, -1.0, 1.0)[:, None]
+    groups, inverse = np.unique(np.round(n, 4), axis=0, return_inverse=True)
+    total = np.bincount(inverse.ravel(), weights=area, minlength=len(groups))
+    order = np.argsort(-total, kind="stable")[:count]
+    return groups[order] / np.linalg.norm(groups[order], axis=1, keepdims=True)
+
+
+def _least_turn(boxes: list[tuple[float, np.ndarray]], tie: float) -> np.ndarray:
+    """Of the boxes within ``(1 + tie)`` of the smallest, the rotation that turns the input
+    least (largest trace after :func:`nearest_to_input`; exact ties to the first)."""
+    low = min(v for v, _ in boxes)
+    rots = [nearest_to_input(R) for v, R in boxes if v <= (1.0 + tie) * low]
+    return rots[int(np.argmax(np.round([np.trace(R) for R in rots], 6)))]
+
+
+def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
+                     tie: float = 0.001, keep_angle: float = 10.0,
+                     max_normals: int = 64) -> tuple[np.ndarray, str]:
+    """The orientation of a near-minimum-volume bounding box, preferring the input's axes.
+
+    Candidates are boxes (:func:`flush_boxes`) with one axis along an input axis (*turns*),
+    along a principal axis (*principal boxes*) or along the normal of one of the largest
+    hull faces, each scored by its volume. The rule, first match wins, with ``V*`` the
+    smallest volume found:
+
+    1. ``input``: the input's axes when their box is within ``(1 + keep) V*``: an asset
+       that is already square to its axes is left alone.
+    2. ``turn``: when the box rule 3 would pick has an axis within ``keep_angle`` degrees
+       of an input axis, the best turn about that input axis instead (that axis kept, so
+       an upright asset spun about its up axis stays upright).
+    3. ``tilt``: a principal box when one is within ``(1 + keep) V*``, else the smallest
+       box. On a symmetric shape the principal axes are its symmetry axes, which its parts
+       line up with, where the smallest box of a rounded shape may sit a little askew.
+
+    Among the boxes that tie within the chosen group (``(1 + tie)`` of its smallest), the one
+    that turns the input least wins (:func:`_least_turn`), so symmetric shapes (a sphere, a
+    cube, a cylinder) and slightly perturbed copies get the same rotation.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    keep, tie : float
+        Relative volume tolerances of the rule and of ties.
+    keep_angle : float
+        Degrees within which a tilted box's axis counts as an input axis.
+    max_normals : int
+        Hull face directions tried (largest total area first).
+
+    Returns
+    -------
+    R : (3, 3) float64
+        Rotation; columns are the canonical axes in the input's coordinates.
+    rule : str
+        ``"input"``, ``"turn"`` or ``"tilt"``.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    try:
+        hull = ConvexHull(vertices)
+    except QhullError:  # flat or degenerate: no volume to compare
+        return np.eye(3), "input"
+    pts = hull.points[hull.vertices]
+
+    def boxes(normals):
+        return [box for n in normals for box in flush_boxes(pts, n, tie)]
+
+    principal = boxes(pca_axes(vertices, faces).T)
+    tilts = principal + boxes(_hull_normals(hull, max_normals))
+    best = min(v for v, _ in tilts)
+    if box_volume(pts, np.eye(3)) <= (1.0 + keep) * best:
+        return np.eye(3), "input"
+    tilt = _least_turn(principal if min(v for v, _ in principal) <= (1.0 + keep) * best else tilts, tie)
+    kept = np.flatnonzero(np.diag(tilt) >= np.cos(np.radians(keep_angle)))
+    if len(kept):
+        return _least_turn(boxes(np.eye(3)[kept[:1]]), tie), "turn"
+    return tilt, "tilt"

@@ -1,0 +1,86 @@
+"""Canonical orientation: known answers on boxes, the keep-upright rule, determinism."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from lightsq import shapes
+from lightsq.geometry import orientation
+
+TILT = Rotation.from_euler("xyz", [30, 45, 20], degrees=True).as_matrix()
+SPIN = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+
+
+def _mesh(parts, rotation=np.eye(3), resolution=40):
+    return shapes.union_mesh(shapes.turn(parts, rotation), resolution=resolution)
+
+
+BOX = [shapes.part([0.2, 0.2], [0.8, 0.5, 0.2], [0, 0, 0])]
+CUBE = [shapes.part([0.2, 0.2], [0.5, 0.5, 0.5], [0, 0, 0])]
+SPHERE = [shapes.part([1, 1], [0.5, 0.5, 0.5], [0, 0, 0])]
+CYLINDER = [shapes.part([0.2, 1], [0.3, 0.3, 0.7], [0, 0, 0])]
+
+
+def _is_signed_permutation(M, atol):
+    return np.allclose(np.sort(np.abs(M), axis=1)[:, :2], 0, atol=atol) and \
+        np.allclose(np.abs(M).max(axis=1), 1, atol=atol)
+
+
+def test_nearest_to_input_keeps_the_axes_and_turns_least():
+    R = Rotation.from_euler("xyz", [10, -5, 100], degrees=True).as_matrix()
+    out = orientation.nearest_to_input(R)
+    assert np.isclose(np.linalg.det(out), 1.0)
+    assert _is_signed_permutation(R.T @ out, 1e-12)  # same axes, reordered and signed
+    # the 100 degree spin about z is read as a 10 degree one the other way: 15 degrees in all
+    assert np.degrees(np.arccos((np.trace(out) - 1) / 2)) < 16
+    np.testing.assert_allclose(orientation.nearest_to_input(np.eye(3)[:, [1, 2, 0]]), np.eye(3))
+
+
+def test_principal_axes_of_a_box_are_its_edges_longest_first():
+    v, f = _mesh(BOX, TILT)
+    axes = orientation.pca_axes(v, f)
+    np.testing.assert_allclose(np.abs(np.sum(axes * TILT, axis=0)), 1, atol=1e-3)
+
+
+def test_an_upright_box_is_left_alone():
+    R, rule = orientation.min_box_rotation(*_mesh(BOX))
+    assert rule == "input" and np.array_equal(R, np.eye(3))
+
+
+def test_a_tilted_box_is_turned_square_to_its_edges():
+    v, f = _mesh(BOX, TILT)
+    R, rule = orientation.min_box_rotation(v, f)
+    assert rule == "tilt"
+    assert _is_signed_permutation(TILT.T @ R, 5e-3)
+    y = v @ R  # the canonical mesh fills its axis-aligned box: volume 1.6 x 1.0 x 0.4
+    assert np.prod(np.ptp(y, axis=0)) < 1.02 * np.prod(np.ptp(v @ TILT, axis=0))
+
+
+def test_a_spun_asset_is_turned_about_its_up_axis_only():
+    v, f = _mesh(shapes.table(), SPIN)
+    R, rule = orientation.min_box_rotation(v, f)
+    assert rule == "turn"
+    np.testing.assert_allclose(R[:, 2], [0, 0, 1], atol=1e-9)  # up stays up
+    assert _is_signed_permutation(SPIN.T @ R, 5e-3)
+
+
+def test_a_nearly_square_upright_asset_keeps_the_input_axes():
+    # the figure's smallest box is a little turned (round limbs); within `keep` it stays
+    R, rule = orientation.min_box_rotation(*_mesh(shapes.figure()))
+    assert rule == "input" and np.array_equal(R, np.eye(3))
+
+
+@pytest.mark.parametrize("parts", [CUBE, SPHERE, CYLINDER], ids=["cube", "sphere", "cylinder"])
+@pytest.mark.parametrize("pose", [np.eye(3), TILT], ids=["upright", "tilted"])
+def test_symmetric_shapes_get_one_rotation_however_perturbed(parts, pose):
+    v, f = _mesh(parts, pose, resolution=32)
+    R0, _ = orientation.min_box_rotation(v, f)
+    R1, _ = orientation.min_box_rotation(v.copy(), f.copy())
+    assert np.array_equal(R0, R1)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        noisy = v + rng.normal(scale=1e-5, size=v.shape)
+        R, _ = orientation.min_box_rotation(noisy, f)
+        np.testing.assert_allclose(R, R0, atol=1e-2)  # within half a degree
+    if pose is not TILT:
+        np.testing.assert_array_equal(R0, np.eye(3))
