@@ -18,6 +18,12 @@ def part(shape, scale, translation, rotation=None):
     return (np.asarray(shape, float), np.asarray(scale, float), R, np.asarray(translation, float))
 
 
+def turn(parts, rotation):
+    """The parts turned about the origin by ``rotation`` ``(3, 3)`` (a posed copy)."""
+    Q = np.asarray(rotation, dtype=np.float64)
+    return [(e, a, Q @ R, Q @ t) for e, a, R, t in parts]
+
+
 def union_sdf(points: np.ndarray, parts) -> np.ndarray:
     """Minimum over the parts' radial SDFs at ``points`` ``(n, 3)``; ``(n, k)`` per part too."""
     per = np.stack([sq.radial_sdf(points, *p) for p in parts], axis=1)
