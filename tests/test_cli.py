@@ -42,7 +42,7 @@ def test_sample_run_writes_a_complete_run_folder(sample_runs):
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["N"] == len(abstraction.primitives) > 0
     assert metrics["iou"] > 0.6 and metrics["overlap_rate"] < 1.1
-    assert set(metrics["seconds"]) == {"voxelize", "slice_planes", "convex_split", "merge",
+    assert set(metrics["seconds"]) == {"canonicalize", "voxelize", "orient", "slice_planes", "convex_split", "merge",
                                        "block", "regrow", "fill", "prune", "multiscale",
                                        "export", "reference", "evaluate"}
     assert metrics["provenance"]["input_sha256"] and metrics["provenance"]["seed"] == 0

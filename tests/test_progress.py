@@ -71,13 +71,14 @@ def test_a_job_on_a_terminal_shows_every_stage_and_the_inner_counters(monkeypatc
     cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24"])
     app.run_job(cfg, None)
     text = tty.getvalue()
-    for i, stage in enumerate(("voxelize", "fill", "export", "reference", "evaluate"), start=1):
-        assert f"[{i}/5] {stage} ..." in text
-        assert re.search(rf"\[{i}/5\] {stage} \d+\.\d\d s\n", text), stage
+    stages = ("canonicalize", "voxelize", "orient", "fill", "export", "reference", "evaluate")
+    for i, stage in enumerate(stages, start=1):
+        assert f"[{i}/7] {stage} ..." in text
+        assert re.search(rf"\[{i}/7\] {stage} \d+\.\d\d s\n", text), stage
     # The band's exact distances: every voxel near the surface, not the whole 24^3 grid.
-    done = re.findall(r"\[1/5\] voxelize: distance queries (\d+)/(\d+)", text)
+    done = re.findall(r"\[2/7\] voxelize: distance queries (\d+)/(\d+)", text)
     assert done and done[-1][0] == done[-1][1] and 0 < int(done[-1][1]) < 24 ** 3
-    assert "[2/5] fill: primitives " in text
+    assert "[4/7] fill: primitives " in text
     quiet = Tty()
     monkeypatch.setattr(sys, "stderr", quiet)
     app.run_job(load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24",

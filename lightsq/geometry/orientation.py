@@ -74,6 +74,23 @@ def pca_axes(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return vecs[:, ::-1]
 
 
+def surface_alignment(vertices: np.ndarray, faces: np.ndarray, R: np.ndarray) -> float:
+    """How square the surface sits to the columns of ``R``: the area-weighted mean over the
+    faces of ``max_k |n . r_k|`` (1 for a box along them, about 0.83 for a sphere).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    R : (3, 3) float
+    """
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    cos = np.abs(n @ R).max(axis=1) / np.maximum(area, 1e-300)
+    return float(cos @ area / max(area.sum(), 1e-300))
+
+
 def box_volume(points: np.ndarray, R: np.ndarray) -> float:
     """Volume of the bounding box of ``points`` ``(n, 3)`` along the columns of ``R``."""
     y = np.asarray(points) @ R
@@ -155,7 +172,7 @@ def _least_turn(boxes: list[tuple[float, np.ndarray]], tie: float) -> np.ndarray
 
 
 def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
-                     tie: float = 0.001, keep_angle: float = 10.0,
+                     tie: float = 0.001, keep_angle: float = 10.0, min_gain: float = 0.03,
                      max_normals: int = 64) -> tuple[np.ndarray, str]:
     """The orientation of a near-minimum-volume bounding box, preferring the input's axes.
 
@@ -173,6 +190,13 @@ def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
        box. On a symmetric shape the principal axes are its symmetry axes, which its parts
        line up with, where the smallest box of a rounded shape may sit a little askew.
 
+    A turn or tilt is taken only when it squares the surface to the axes by at least
+    ``min_gain`` (:func:`surface_alignment`); otherwise the input's axes stay (``input``).
+    Box volume alone would tip organic assets over: an animal with a long tail or a plane
+    with swept wings has a smaller box askew (up to half the volume on generated meshes),
+    but turning it squares nothing (gains of -0.05 to 0.02 measured on such meshes, 0.04
+    to 0.18 on tilted shapes built from boxes and cylinders).
+
     Among the boxes that tie within the chosen group (``(1 + tie)`` of its smallest), the one
     that turns the input least wins (:func:`_least_turn`), so symmetric shapes (a sphere, a
     cube, a cylinder) and slightly perturbed copies get the same rotation.
@@ -185,6 +209,8 @@ def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
         Relative volume tolerances of the rule and of ties.
     keep_angle : float
         Degrees within which a tilted box's axis counts as an input axis.
+    min_gain : float
+        Least :func:`surface_alignment` gain of a turn or tilt over the input's axes.
     max_normals : int
         Hull face directions tried (largest total area first).
 
@@ -212,6 +238,7 @@ def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
         return np.eye(3), "input"
     tilt = _least_turn(principal if min(v for v, _ in principal) <= (1.0 + keep) * best else tilts, tie)
     kept = np.flatnonzero(np.diag(tilt) >= np.cos(np.radians(keep_angle)))
-    if len(kept):
-        return _least_turn(boxes(np.eye(3)[kept[:1]]), tie), "turn"
-    return tilt, "tilt"
+    R, rule = (_least_turn(boxes(np.eye(3)[kept[:1]]), tie), "turn") if len(kept) else (tilt, "tilt")
+    if surface_alignment(vertices, faces, R) < surface_alignment(vertices, faces, np.eye(3)) + min_gain:
+        return np.eye(3), "input"
+    return R, rule

@@ -68,11 +68,13 @@ class MinimumBox(_Canonicalize):
     keep: float = 0.1
     tie: float = 0.001
     keep_angle: float = 10.0
+    min_gain: float = 0.03
     max_normals: int = 64
 
     def __call__(self, mesh):
         R, rule = orientation.min_box_rotation(mesh.vertices, mesh.faces, self.keep, self.tie,
-                                               self.keep_angle, int(self.max_normals))
+                                               self.keep_angle, self.min_gain,
+                                               int(self.max_normals))
         angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
         log.info("canonicalize: %s axes (turned %.1f degrees)", rule, angle)
         return _turned(mesh, R)

@@ -57,7 +57,7 @@ def test_a_tilted_box_is_turned_square_to_its_edges():
 
 
 def test_a_spun_asset_is_turned_about_its_up_axis_only():
-    v, f = _mesh(shapes.table(), SPIN)
+    v, f = _mesh(BOX, SPIN)
     R, rule = orientation.min_box_rotation(v, f)
     assert rule == "turn"
     np.testing.assert_allclose(R[:, 2], [0, 0, 1], atol=1e-9)  # up stays up
@@ -68,6 +68,25 @@ def test_a_nearly_square_upright_asset_keeps_the_input_axes():
     # the figure's smallest box is a little turned (round limbs); within `keep` it stays
     R, rule = orientation.min_box_rotation(*_mesh(shapes.figure()))
     assert rule == "input" and np.array_equal(R, np.eye(3))
+
+
+def test_an_askew_smallest_box_that_squares_nothing_does_not_tip_the_asset():
+    # a round body with a long rod through it on a slant (a tail, a swept wing): the box
+    # along the rod is less than half the input's, but turning squares no surface
+    rod = Rotation.from_euler("xyz", [0, 50, 35], degrees=True).as_matrix()
+    v, f = _mesh([shapes.part([1, 1], [0.35, 0.3, 0.3], [0, 0, 0]),
+                  shapes.part([1, 1], [1.2, 0.08, 0.08], [0, 0, 0], rod)], resolution=48)
+    R_volume, rule = orientation.min_box_rotation(v, f, min_gain=0.0)
+    assert rule == "tilt"
+    assert orientation.surface_alignment(v, f, R_volume) - orientation.surface_alignment(v, f, np.eye(3)) < 0.03
+    R, rule = orientation.min_box_rotation(v, f)
+    assert rule == "input" and np.array_equal(R, np.eye(3))
+
+
+def test_surface_alignment_is_one_for_a_box_along_the_axes():
+    v, f = _mesh(BOX)
+    assert orientation.surface_alignment(v, f, np.eye(3)) > 0.97
+    assert orientation.surface_alignment(v, f, TILT) < 0.85
 
 
 @pytest.mark.parametrize("parts", [CUBE, SPHERE, CYLINDER], ids=["cube", "sphere", "cylinder"])
