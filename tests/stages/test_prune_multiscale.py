@@ -59,7 +59,7 @@ def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, t
     base = _job(path, tmp_path)
     refined = _job(path, tmp_path, "stage.multiscale.targets=[0]")
     upstream = {"canonicalize", "voxelize", "orient", "slice_planes", "convex_split", "merge", "block", "regrow",
-                "fill", "prune", "reference"}
+                "fill", "prune", "refine_joint", "reference"}
     assert set(refined.metrics["cache_hits"]) == upstream
     before, after = base.abstraction.primitives, refined.abstraction.primitives
     assert [p.stage for p in after].count("multiscale") >= 1
