@@ -6,9 +6,10 @@ defaults:
   - /stage/voxelize: open3d
   - /stage/orient: default
   - /stage/fill: carving
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
-  - /stage/evaluate: default
+  - /stage/evaluate: fill
 
 pipeline:
   name: carve
@@ -20,7 +21,10 @@ pipeline:
       inputs: {mesh: canonical_mesh}
       outputs: {frame: canonical_frame}
     - {name: orient}
-    - {name: fill}
+    - name: fill
+      outputs: {primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
-    - {name: evaluate}
+    - name: evaluate
+      inputs: {filled_primitives: unbudgeted_primitives}

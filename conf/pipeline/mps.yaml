@@ -6,6 +6,7 @@ defaults:
   - /stage/voxelize: open3d
   - /stage/orient: default
   - /stage/fill: marching_primitives
+  - /stage/budget: greedy
   - /stage/export: default
   - /stage/reference: default
   - /stage/evaluate: default
@@ -18,7 +19,9 @@ pipeline:
       inputs: {mesh: canonical_mesh}
       outputs: {frame: canonical_frame}
     - {name: orient}
-    - {name: fill}
+    - name: fill
+      outputs: {primitives: unbudgeted_primitives}
+    - {name: budget}
     - {name: export}
     - {name: reference}
     - {name: evaluate}

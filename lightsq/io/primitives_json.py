@@ -141,8 +141,9 @@ def _rotation_problem(rotation, where: str) -> str | None:
     return None
 
 
-def _problem(doc) -> str | None:
-    """The first problem of a parsed document, or None when it is valid."""
+def document_problem(doc) -> str | None:
+    """The first problem of a parsed document (its JSON path and what is wrong), or None
+    when it is valid."""
     # An unknown format is judged by the newest schema, which names the format it wants.
     known = isinstance(doc, dict) and doc.get("format") in FORMATS
     validator = jsonschema.Draft202012Validator(schema(doc["format"] if known else FORMAT))
@@ -185,7 +186,7 @@ def loads_primitives(text: str, path="<string>") -> Abstraction:
         raise InputError(path, f"not valid JSON (line {err.lineno}, column {err.colno}: {err.msg})") from None
     except ValueError as err:  # NaN / Infinity, which JSON does not allow
         raise InputError(path, f"not valid JSON ({err})") from None
-    problem = _problem(doc)
+    problem = document_problem(doc)
     if problem:
         raise InputError(path, problem)
     fr = doc["frame"]

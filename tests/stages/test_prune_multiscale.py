@@ -49,7 +49,7 @@ def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_fil
     assert nudged.metrics["N"] == base.metrics["N"] and nudged.metrics["iou"] == base.metrics["iou"]
     moved = _job(path, tmp_path, "stage.prune.t_offcut=50", "stage.prune.t_connector=50",
                  "stage.prune.t_main=50")
-    assert {"prune", "multiscale", "export", "evaluate"} <= (
+    assert {"prune", "refine_joint", "multiscale", "export", "evaluate"} <= (
         set(moved.metrics["seconds"]) - set(moved.metrics["cache_hits"]))
     assert moved.metrics["N"] < base.metrics["N"]
 
