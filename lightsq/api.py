@@ -6,6 +6,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+from . import runfolder
 from .app import JobResult, run_job
 from .configs import config_dir
 from .io import Mesh
@@ -33,7 +34,8 @@ def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), 
     pipeline : str
         A pipeline config (``carve``, ``mps``, ...: :func:`lightsq.configs.pipeline_names`).
     run_dir : path, optional
-        Where to write ``primitives.json``, ``primitives.glb`` and ``metrics.json``.
+        Where to write ``primitives.json``, ``primitives.glb`` and ``metrics.json``: a new
+        or empty folder (an existing non-empty one is refused, as on the command line).
     overrides, **kw
         Hydra overrides, e.g. ``overrides=["stage.fill.w=0.1"]`` or ``stage__fill__w=0.1``.
 
@@ -46,5 +48,7 @@ def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), 
     if mesh is None:
         kw = {**kw, "input": Path(path_or_mesh)}  # quoted: any file name
     cfg = load_config(pipeline, overrides, **kw)
+    if run_dir:
+        runfolder.check(Path(run_dir).absolute())  # never into a folder the user has filled
     job: JobResult = run_job(cfg, Path(run_dir) if run_dir else None, mesh=mesh)
     return job.abstraction.primitives, job.metrics

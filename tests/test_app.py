@@ -25,8 +25,15 @@ def test_wall_seconds_leave_out_building_the_stage_graph(monkeypatch):
 
 
 def test_given_artifacts_leave_out_their_producers_and_what_only_they_need():
-    cfg = load_config("lightsq")
-    assert {n.name for n in app.build_pipeline(cfg, ("primitives",))} == {"voxelize", "export", "reference", "evaluate"}
+    cfg = load_config("carve")
+    # The fill's and the budget's outputs given: both nodes, and nothing else, drop out.
+    given = ("primitives", "unbudgeted_primitives", "fill_history")
+    assert {n.name for n in app.build_pipeline(cfg, given)} == {
+        "canonicalize", "voxelize", "orient", "export", "reference", "evaluate"}
+    # The primitives alone: the budget drops out, the fill stays (evaluate reads it).
+    lightsq_cfg = load_config("lightsq")
+    names = {n.name for n in app.build_pipeline(lightsq_cfg, ("primitives",))}
+    assert "budget" not in names and "fill" in names
     assert len(app.build_pipeline(cfg)) == len(cfg.pipeline.nodes)
 
 

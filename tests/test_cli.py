@@ -44,7 +44,7 @@ def test_sample_run_writes_a_complete_run_folder(sample_runs):
     assert metrics["iou"] > 0.6 and metrics["overlap_rate"] < 1.1
     assert set(metrics["seconds"]) == {"canonicalize", "voxelize", "orient", "slice_planes", "convex_split", "merge",
                                        "block", "regrow", "fill", "prune", "refine_joint", "multiscale",
-                                       "export", "reference", "evaluate"}
+                                       "budget", "export", "reference", "evaluate"}
     assert metrics["provenance"]["input_sha256"] and metrics["provenance"]["seed"] == 0
     assert "IoU" in first.stdout and "fill" in first.stdout
 

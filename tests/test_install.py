@@ -114,6 +114,6 @@ def test_installed_wheel_runs_a_mesh_from_an_empty_folder(installed, tmp_path):
     metrics = json.loads((empty / "run" / "metrics.json").read_text())
     assert metrics["N"] > 0 and metrics["provenance"]["input"] == str(mesh)
     assert metrics["provenance"]["pipeline"] == "mine"
-    assert set(metrics["seconds"]) == {"canonicalize", "voxelize", "orient", "fill", "export",
-                                       "reference", "evaluate"}
+    assert set(metrics["seconds"]) == {"canonicalize", "voxelize", "orient", "fill", "budget",
+                                       "export", "reference", "evaluate"}
     assert (empty / "run" / "primitives.json").is_file() and "IoU" in res.stdout

@@ -71,14 +71,16 @@ def test_a_job_on_a_terminal_shows_every_stage_and_the_inner_counters(monkeypatc
     cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24"])
     app.run_job(cfg, None)
     text = tty.getvalue()
-    stages = ("canonicalize", "voxelize", "orient", "fill", "export", "reference", "evaluate")
+    stages = [str(node.name) for node in cfg.pipeline.nodes]
+    n = len(stages)
     for i, stage in enumerate(stages, start=1):
-        assert f"[{i}/7] {stage} ..." in text
-        assert re.search(rf"\[{i}/7\] {stage} \d+\.\d\d s\n", text), stage
+        assert f"[{i}/{n}] {stage} ..." in text
+        assert re.search(rf"\[{i}/{n}\] {stage} \d+\.\d\d s\n", text), stage
     # The band's exact distances: every voxel near the surface, not the whole 24^3 grid.
-    done = re.findall(r"\[2/7\] voxelize: distance queries (\d+)/(\d+)", text)
+    v, f = stages.index("voxelize") + 1, stages.index("fill") + 1
+    done = re.findall(rf"\[{v}/{n}\] voxelize: distance queries (\d+)/(\d+)", text)
     assert done and done[-1][0] == done[-1][1] and 0 < int(done[-1][1]) < 24 ** 3
-    assert "[4/7] fill: primitives " in text
+    assert f"[{f}/{n}] fill: primitives " in text
     quiet = Tty()
     monkeypatch.setattr(sys, "stderr", quiet)
     app.run_job(load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24",

@@ -14,13 +14,13 @@ def test_rerun_recomputes_prune_onwards_and_reports_its_share(procedural_meshes,
     full, again = row["full"], row["rerun"]
     assert full["cache_hits"] == []
     assert set(again["seconds"]) - set(again["cache_hits"]) == {
-        "prune", "multiscale", "export", "evaluate"}
+        "prune", "refine_joint", "multiscale", "budget", "export", "evaluate"}
     assert again["N"] < full["N"]
     wall, stages = rerun.shares(row)
     assert wall == pytest.approx(again["wall_seconds"] / full["wall_seconds"])
     assert 0 < stages < 1 and 0 < wall < 1
     table = rerun.report([row])
-    assert "| snowman.ply |" in table and "prune, multiscale, export, evaluate" in table
+    assert "| snowman.ply |" in table and "prune, refine_joint, multiscale, budget, export, evaluate" in table
     assert f"{100 * wall:.2f} % by wall" in table
     # A cache that already holds the run would make the "full" run a rerun too.
     with pytest.raises(ValueError, match="already holds stages of"):

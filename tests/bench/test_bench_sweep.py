@@ -14,7 +14,7 @@ import pytest
 from lightsq.bench.results import MAIN_METRICS, read_csv
 
 PIPELINES = ["carve", "mps"]
-STAGES = ["canonicalize", "voxelize", "orient", "fill", "export", "reference", "evaluate"]
+STAGES = ["canonicalize", "voxelize", "orient", "fill", "budget", "export", "reference", "evaluate"]
 PLOTS = ["box_cd.png", "box_emd.png", "box_iou.png", "box_overlap_rate.png", "box_N.png",
          "seconds_per_stage.png", "n_vs_iou.png"]
 

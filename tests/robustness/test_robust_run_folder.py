@@ -137,3 +137,16 @@ def test_killed_run_leaves_the_command_runnable(tmp_path, box):
         assert (folder / name).read_bytes() == (tmp_path / "R2" / name).read_bytes(), name
     assert not _leftovers(tmp_path)
     assert not list(cache.rglob(".tmp-*"))
+
+
+def test_python_api_refuses_a_non_empty_run_folder(tmp_path):
+    from lightsq import abstract
+    from lightsq.app import SAMPLE_MESH
+    from lightsq.errors import OutputError
+
+    keep = tmp_path / "mine"
+    keep.mkdir()
+    (keep / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="not empty"):
+        abstract(SAMPLE_MESH, run_dir=keep)
+    assert [p.name for p in keep.iterdir()] == ["notes.txt"]

@@ -66,7 +66,8 @@ def test_lightsq_edit_saves_the_edits_as_a_new_run_with_recomputed_metrics(run_d
         assert np.isfinite(metrics[key]) and metrics[key] != old_metrics[key], key
     # The grid and SDF and the input's samples come from the run's stage cache.
     assert {"voxelize", "reference"} <= set(metrics["cache_hits"])
-    assert "fill" not in metrics["seconds"]
+    # The fill is never recomputed: the missed-volume report reads its history, cached.
+    assert "fill" not in metrics["seconds"] or "fill" in metrics["cache_hits"]
     for name in ("primitives.glb", "parts.glb", "primitives.usda"):
         assert (new / name).stat().st_size > 0 and (new / name).read_bytes() != (run_dir / name).read_bytes()
     assert json.loads((new / ".hydra" / "edit.json").read_text())["from"] == str(run_dir)
