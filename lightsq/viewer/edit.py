@@ -93,7 +93,7 @@ def edited_primitives(primitives, frame: Frame) -> tuple[Primitive, ...]:
         where = _non_finite(rec, f"primitives[{i}]")
         if where:
             raise EditError(400, f"{where}: must be a finite number")
-    doc = {"format": FORMAT, "frame": {"center": list(frame.center), "scale": frame.scale},
+    doc = {"format": FORMAT, "frame": frame.record(),
            "primitives": [{**rec, "id": i} for i, rec in enumerate(records)]}
     problem = document_problem(doc)
     if problem:

@@ -31,12 +31,21 @@ export function geometryOf(rec) {
   return g;
 }
 
-// world = center + s (R p + t): the object's transform, for a record in the normalized frame.
+// The frame's rotation F (columns: the canonical axes; the identity in @1 files).
+function frameRotation(frame) {
+  const F = frame.rotation || [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
+  return new THREE.Matrix4().set(F[0][0], F[0][1], F[0][2], 0, F[1][0], F[1][1], F[1][2], 0,
+    F[2][0], F[2][1], F[2][2], 0, 0, 0, 0, 1);
+}
+
+// world = center + s F (R p + t): the object's transform, for a record in the normalized frame.
 export function place(object, rec, frame) {
   const R = rec.rotation;
+  const F = frameRotation(frame);
   const m = new THREE.Matrix4().set(R[0][0], R[0][1], R[0][2], 0, R[1][0], R[1][1], R[1][2], 0, R[2][0], R[2][1], R[2][2], 0, 0, 0, 0, 1);
-  object.quaternion.setFromRotationMatrix(m);
-  object.position.fromArray(rec.translation).multiplyScalar(frame.scale).add(new THREE.Vector3(...frame.center));
+  object.quaternion.setFromRotationMatrix(F.clone().multiply(m));
+  object.position.fromArray(rec.translation).applyMatrix4(F).multiplyScalar(frame.scale)
+    .add(new THREE.Vector3(...frame.center));
   object.scale.setScalar(frame.scale);
   object.updateMatrixWorld();
 }
@@ -45,10 +54,13 @@ export function place(object, rec, frame) {
 // a translation leaves the rotation's numbers exactly as they were.
 export function readBack(object, rec, frame, mode) {
   const out = structuredClone(rec);
+  const Ft = frameRotation(frame).transpose();
   if (mode === 'translate') {
-    out.translation = object.position.clone().sub(new THREE.Vector3(...frame.center)).divideScalar(frame.scale).toArray();
+    out.translation = object.position.clone().sub(new THREE.Vector3(...frame.center))
+      .divideScalar(frame.scale).applyMatrix4(Ft).toArray();
   } else if (mode === 'rotate') {
-    const e = new THREE.Matrix4().makeRotationFromQuaternion(object.quaternion.clone().normalize()).elements;
+    const q = new THREE.Matrix4().makeRotationFromQuaternion(object.quaternion.clone().normalize());
+    const e = Ft.multiply(q).elements;
     out.rotation = [0, 1, 2].map((i) => [0, 1, 2].map((j) => e[j * 4 + i]));  // column-major
   } else if (mode === 'scale') {
     out.scale = rec.scale.map((a, i) => a * Math.abs(object.scale.getComponent(i)) / frame.scale);
