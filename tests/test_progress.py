@@ -1,5 +1,6 @@
 """Progress: reports reach the context's listener only; the terminal display's lines."""
 
+import functools
 import io
 import re
 import sys
@@ -66,6 +67,9 @@ def test_no_display_off_a_terminal_or_when_quiet():
 
 
 def test_a_job_on_a_terminal_shows_every_stage_and_the_inner_counters(monkeypatch):
+    # Every report drawn: a fill faster than the display's 10 Hz would show no counter.
+    monkeypatch.setattr(progress.TerminalProgress, "__init__", functools.partialmethod(
+        progress.TerminalProgress.__init__, interval_s=0.0))
     tty = Tty()
     monkeypatch.setattr(sys, "stderr", tty)
     cfg = load_config("carve", ["cache.enabled=false", "stage.voxelize.resolution=24"])

@@ -48,7 +48,7 @@ class JointConfig:
     tau_start: float = 2.0        # truncation, in voxels, annealed down to ...
     tau_end: float = 1.0          # ... this
     band: float = 2.0             # residual voxels: sdf or phi_U below band * tau
-    move_structural: bool = True  # False: block and regrow primitives stay as they are
+    move_structural: bool = False  # True: block and regrow primitives move too
     min_scale: float = 0.5        # in voxels
     max_scale: float = 2.0        # in units of the normalized cube's half-size
 

@@ -9,7 +9,9 @@ number where that side is undefined, and the face orientation both rely on.
 * **Generalized winding number** (libigl's fast winding number): about 1 inside and 0
   outside, falling smoothly between the two across a hole. It decides where the closest
   point's side is undefined: on a boundary or non-manifold edge or vertex (a hole's rim,
-  a crack, an unwelded seam), or for a point on the surface itself.
+  a crack, an unwelded seam), for a point on the surface itself, and, on a mesh of
+  several shells, wherever the closest shell says outside (overlapping shells: a point
+  outside one can be inside another).
 
 Both need faces oriented coherently and outwards: :func:`oriented_outward` turns each
 edge-connected patch so.
@@ -18,6 +20,8 @@ edge-connected patch so.
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 
 def oriented_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -137,6 +141,11 @@ class Pseudonormals:
         open_pairs = pairs[self.edge_open[inverse]]
         self.vertex_open[open_pairs.ravel()] = True
         self.faces = f
+        # Shells apart from each other: a point outside the closest one's surface can
+        # still be inside another (overlapping shells, common in generated meshes).
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(v), len(v)))
+        used = np.unique(f)
+        self.shells = len(np.unique(connected_components(graph, directed=False)[1][used]))
 
     def side(self, points, closest, face_ids, uvs, tol: float = 1e-5):
         """Inside by the closest point's pseudonormal, and where that answer holds.
@@ -153,7 +162,8 @@ class Pseudonormals:
         inside : (k,) bool
         defined : (k,) bool
             False on an open or non-manifold edge or vertex, or for a point on the
-            surface: the side is undefined there.
+            surface: the side is undefined there; with several shells also False where
+            the closest one says outside (another shell may hold the point).
         """
         w = np.stack([1.0 - uvs[:, 0] - uvs[:, 1], uvs[:, 0], uvs[:, 1]], axis=1)
         zero = w < tol
@@ -175,4 +185,6 @@ class Pseudonormals:
             defined[at_vertex] = ~self.vertex_open[vid]
         offset = np.sum((points - closest) * normal, axis=1)
         defined &= np.abs(offset) > 1e-12
+        if self.shells > 1:
+            defined &= offset < 0.0
         return offset < 0.0, defined

@@ -30,7 +30,7 @@ class JointRefine(Stage):
     tau_start: float = 2.0
     tau_end: float = 1.0
     band: float = 2.0
-    move_structural: bool = True
+    move_structural: bool = False
 
     def __call__(self, primitives, sdf, grid, merged_parts):
         cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,

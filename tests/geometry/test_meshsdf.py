@@ -126,3 +126,17 @@ def test_unorientable_soup_falls_back_to_rays():
     assert np.count_nonzero((sdf < 0) != (ref < 0)) <= 0.01 * np.count_nonzero(ref < 0)
     with pytest.raises(ValueError, match="sign"):
         meshsdf.MeshSDF(v, f, sign="parity")
+
+
+def test_overlapping_shells_are_inside_wherever_either_holds_the_point():
+    v, f = _sphere()
+    shifted = v + np.array([0.35, 0.0, 0.0])
+    both_v = np.vstack([v, shifted])
+    both_f = np.vstack([f, f + len(v)])
+    sdf, used = meshsdf.signed_distance(both_v, both_f, GRID)
+    assert used == "winding"
+    c = GRID.centers()
+    inside = (np.linalg.norm(c, axis=1) < R) | (np.linalg.norm(c - [0.35, 0, 0], axis=1) < R)
+    clear = (np.abs(np.linalg.norm(c, axis=1) - R) > 0.02) & \
+        (np.abs(np.linalg.norm(c - [0.35, 0, 0], axis=1) - R) > 0.02)
+    np.testing.assert_array_equal((sdf.reshape(-1) < 0)[clear], inside[clear])

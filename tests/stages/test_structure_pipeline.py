@@ -29,23 +29,21 @@ def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file,
                                              job.abstraction.frame, Grid(resolution))
         assert job.metrics["iou"] > 0.85
     mine = results["lightsq"]
-    if name == "snowman":
-        # The joint refinement lowers the hat's box from 91 % to 89.8 % inside the hat
-        # (the known parts meet where their radial distances tie, not along the crease):
-        # one primitive of six falls just under the 90 % line, none far under it.
-        assert mine["pure_share"] >= 0.8 and min(mine["purity"]) >= 0.85
-    else:
-        assert mine["pure_share"] >= 0.9
-        assert mine["parts_covered"] == 1.0
-        assert mine["pure_share"] >= results["carve"]["pure_share"]
+    assert mine["pure_share"] >= 0.9
+    assert mine["parts_covered"] == 1.0
+    assert mine["pure_share"] >= results["carve"]["pure_share"]
 
 
-def test_structural_primitives_can_be_kept_in_place(shape_file, tmp_path):
-    job = _job(shape_file("snowman", resolution=96), "lightsq", tmp_path / "cache",
-               "stage.voxelize.resolution=100", "stage.refine_joint.move_structural=false")
-    scores = structure_scores(job.abstraction.primitives, shapes.SHAPES["snowman"](),
-                              job.abstraction.frame, Grid(100))
-    assert scores["pure_share"] == 1.0 and scores["parts_covered"] == 1.0
+def test_moving_structural_primitives_too_trades_a_little_structure_for_iou(shape_file, tmp_path):
+    path = shape_file("snowman", resolution=96)
+    fixed, moved = (_job(path, "lightsq", tmp_path / "cache", "stage.voxelize.resolution=100",
+                         f"stage.refine_joint.move_structural={flag}") for flag in ("false", "true"))
+    assert moved.metrics["iou"] > fixed.metrics["iou"]
+    # The hat's box ends ~90 % inside the hat (the known parts meet where their radial
+    # distances tie, not along the crease): no primitive falls far under the 90 % line.
+    scores = structure_scores(moved.abstraction.primitives, shapes.SHAPES["snowman"](),
+                              moved.abstraction.frame, Grid(100))
+    assert min(scores["purity"]) >= 0.85
 
 
 def test_block_and_regrow_primitives_come_first_and_are_main(shape_file, tmp_path):

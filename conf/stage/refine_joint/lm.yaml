@@ -7,5 +7,5 @@ overlap_weight: 10.0 # lambda: weight of the overlap residual against the TSDF m
 tau_start: 2.0       # truncation, voxels, annealed down to ...
 tau_end: 1.0         # ... this
 band: 2.0            # residual voxels: the interior and sdf < band * tau outside
-move_structural: true  # false: block and regrow primitives stay put (stricter structure,
-                       # less of the IoU gain: chair 0.886 -> 0.900 instead of 0.905)
+move_structural: false # true: block and regrow primitives move too (more of the IoU gain:
+                       # chair 0.886 -> 0.905 instead of 0.900; structure slips, e.g. a hat)
