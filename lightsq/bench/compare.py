@@ -18,6 +18,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from ..overrides import quote
@@ -37,8 +38,11 @@ def run_one(tree: Path | None, pipeline: str, mesh: str, overrides=()) -> dict:
     env = dict(os.environ)
     if tree is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(tree), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    out = subprocess.run([sys.executable, "-c", _JOB, pipeline, quote(str(Path(mesh).resolve())),
-                          *overrides], env=env, capture_output=True, text=True, check=False)
+    # From a neutral folder: ``python -c`` puts its working folder first on the path.
+    with tempfile.TemporaryDirectory(prefix="lightsq-compare-") as cwd:
+        out = subprocess.run([sys.executable, "-c", _JOB, pipeline,
+                              quote(str(Path(mesh).resolve())), *overrides],
+                             env=env, cwd=cwd, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{mesh}: the job failed: {out.stderr.strip().splitlines()[-1:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
