@@ -41,13 +41,10 @@ def lattice_in_planes(eq, X, Y, Z, eps, tol):
 
 
 @njit(cache=True)
-def line_extremes(mask):
-    """Voxels that are the first or last of the part on each of their x-, y- and z-lines.
-
-    Returns their indices ``(m, 3)`` int64 in C order.
-    """
+def _mark_line_ends(mask, count, bit):
+    """Add ``bit`` to ``count`` at the first and last part voxel of every line along the
+    last axis (``mask`` and ``count`` may be transposed views)."""
     X, Y, Z = mask.shape
-    count = np.zeros((X, Y, Z), np.uint8)
     for x in range(X):
         for y in range(Y):
             first, last = -1, -1
@@ -57,45 +54,17 @@ def line_extremes(mask):
                         first = z
                     last = z
             if first >= 0:
-                count[x, y, first] += 1
+                count[x, y, first] += bit
                 if last != first:
-                    count[x, y, last] += 1
-    for x in range(X):
-        for z in range(Z):
-            first, last = -1, -1
-            for y in range(Y):
-                if mask[x, y, z]:
-                    if first < 0:
-                        first = y
-                    last = y
-            if first >= 0:
-                count[x, first, z] += 2
-                if last != first:
-                    count[x, last, z] += 2
-    for y in range(Y):
-        for z in range(Z):
-            first, last = -1, -1
-            for x in range(X):
-                if mask[x, y, z]:
-                    if first < 0:
-                        first = x
-                    last = x
-            if first >= 0:
-                count[first, y, z] += 4
-                if last != first:
-                    count[last, y, z] += 4
-    m = 0
-    for x in range(X):
-        for y in range(Y):
-            for z in range(Z):
-                if count[x, y, z] == 7:
-                    m += 1
-    out = np.empty((m, 3), np.int64)
-    m = 0
-    for x in range(X):
-        for y in range(Y):
-            for z in range(Z):
-                if count[x, y, z] == 7:
-                    out[m, 0], out[m, 1], out[m, 2] = x, y, z
-                    m += 1
-    return out
+                    count[x, y, last] += bit
+
+
+def line_extremes(mask):
+    """Voxels that are the first or last of the part on each of their x-, y- and z-lines.
+
+    Returns their indices ``(m, 3)`` int64 in C order.
+    """
+    count = np.zeros(mask.shape, np.uint8)
+    for bit, axes in ((1, (0, 1, 2)), (2, (0, 2, 1)), (4, (1, 2, 0))):
+        _mark_line_ends(mask.transpose(axes), count.transpose(axes), bit)
+    return np.argwhere(count == 7)
