@@ -37,9 +37,9 @@ sliver never looks concave enough to be cut again, unlike with a relative ratio.
 Speed: for the lattice hull Qhull gets only the voxels that are extreme on their x-, y-
 and z-lines (every hull vertex is one; typically tens of points); the lattice points
 inside the hull are counted column by column from the facet planes; ``h`` is an exact
-distance transform of the part's box for small boxes, and otherwise a k-d tree query of a
-deficit sub-lattice refined at full resolution around its farthest points
-(:func:`_max_distance`). ``h_s`` wraps all the part's surface points (thousands) and finds
+distance transform of the part's box for small boxes (:mod:`lightsq.geometry.edt`), and
+otherwise a k-d tree query of a deficit sub-lattice refined at full resolution around its
+farthest points (:func:`_max_distance`). ``h_s`` wraps all the part's surface points (thousands) and finds
 the deepest by bounds (:func:`_surface_depth`). :class:`PartHull` splits the work so that
 a search can rank cuts by the cheap ``k R_v`` before paying for ``h`` and ``h_s``.
 
@@ -51,13 +51,14 @@ still seen as concave.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
-from . import hullkernels
+from . import edt, hullkernels
 
 _K_RV = 0.3           # CoACD's weight of the volume term
 _CUT_BAND = 2         # voxels next to a cut face that the surface term does not measure
@@ -447,7 +448,7 @@ def _max_distance(mask: np.ndarray, deficit: np.ndarray, nd: int, max_queries: i
     that the sub-lattice missed.
     """
     if mask.size <= 16 * max_queries:
-        return float(ndimage.distance_transform_edt(~mask)[deficit].max())
+        return math.sqrt(edt.max_masked(edt.squared_edt(mask), deficit))
     tree = cKDTree(np.argwhere(boundary(mask)))
     stride = max(1, int(np.ceil((nd / max_queries) ** (1.0 / 3.0))))
     didx = np.argwhere(deficit[::stride, ::stride, ::stride]) * stride

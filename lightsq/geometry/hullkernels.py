@@ -40,6 +40,11 @@ def lattice_in_planes(eq, X, Y, Z, eps, tol):
     return out
 
 
+#: The 13 lattice directions up to sign: the axes, the face and the space diagonals.
+DIRECTIONS = np.array([d for d in np.ndindex(3, 3, 3)], np.int64) - 1
+DIRECTIONS = DIRECTIONS[[tuple(d) > (0, 0, 0) for d in DIRECTIONS]]
+
+
 @njit(cache=True)
 def _mark_line_ends(mask, count, bit):
     """Add ``bit`` to ``count`` at the first and last part voxel of every line along the
@@ -59,12 +64,49 @@ def _mark_line_ends(mask, count, bit):
                     count[x, y, last] += bit
 
 
+@njit(cache=True)
+def _ray_hits(mask, x, y, z, dx, dy, dz):
+    """Whether a part voxel lies on the ray from ``(x, y, z)`` along ``d``, itself excluded."""
+    X, Y, Z = mask.shape
+    x, y, z = x + dx, y + dy, z + dz
+    while 0 <= x < X and 0 <= y < Y and 0 <= z < Z:
+        if mask[x, y, z]:
+            return True
+        x, y, z = x + dx, y + dy, z + dz
+    return False
+
+
+@njit(cache=True)
+def _ends_of_diagonals(mask, idx, directions):
+    """Of the voxels ``idx`` (m, 3), those not strictly inside the part's run along any of
+    ``directions``."""
+    keep = np.ones(idx.shape[0], np.bool_)
+    for i in range(idx.shape[0]):
+        x, y, z = idx[i, 0], idx[i, 1], idx[i, 2]
+        for n in range(directions.shape[0]):
+            dx, dy, dz = directions[n, 0], directions[n, 1], directions[n, 2]
+            if _ray_hits(mask, x, y, z, dx, dy, dz) and _ray_hits(mask, x, y, z, -dx, -dy, -dz):
+                keep[i] = False
+                break
+    return keep
+
+
+#: The 13 lattice directions up to sign: the axes, the face and the space diagonals.
+DIRECTIONS = np.array([d for d in np.ndindex(3, 3, 3)], np.int64) - 1
+DIRECTIONS = DIRECTIONS[[tuple(d) > (0, 0, 0) for d in DIRECTIONS]]
+_DIAGONALS = DIRECTIONS[np.count_nonzero(DIRECTIONS, axis=1) > 1]
+
+
 def line_extremes(mask):
-    """Voxels that are the first or last of the part on each of their x-, y- and z-lines.
+    """Voxels that are the first or last of the part on every lattice line through them
+    along the 13 :data:`DIRECTIONS`: a superset of the hull's vertices (a vertex is never
+    between two points of the set), far smaller than the axis-line extremes on round
+    parts. The axis lines are swept first; the diagonals are walked from their survivors.
 
     Returns their indices ``(m, 3)`` int64 in C order.
     """
     count = np.zeros(mask.shape, np.uint8)
     for bit, axes in ((1, (0, 1, 2)), (2, (0, 2, 1)), (4, (1, 2, 0))):
         _mark_line_ends(mask.transpose(axes), count.transpose(axes), bit)
-    return np.argwhere(count == 7)
+    idx = np.argwhere(count == 7)
+    return idx[_ends_of_diagonals(mask, idx, _DIAGONALS)]

@@ -125,18 +125,50 @@ def radial_sdf_jacobian(points, e1, e2, log_a, R, t):
     return phi, jac
 
 
+@njit(cache=True, inline="always")
+def _radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t):
+    """Lower and upper bounds of the radial SDF at one world point, without logarithms.
+
+    With ``q_i = |p_i| / a_i`` the radial SDF is ``|p| (1 - 1 / N(q))``, where ``N`` is
+    the nested norm ``|| (||(q_x, q_y)||_{2/e2}, q_z) ||_{2/e1}``. For exponents up to 2
+    both norms are p-norms with ``p >= 1``, so ``max(||q||_inf, c_lo ||q||_1) <= N <=
+    min(||q||_1, c_hi ||q||_inf)`` with ``c_hi = 2^((e1+e2)/2)`` and ``c_lo = c_hi / 4``.
+    Coordinates are clamped as :func:`_terms` clamps them. Returns ``(-inf, inf)`` at the
+    centre itself.
+    """
+    px, py, pz = _local(x, y, z, R, t)
+    ax_, ay_, az_ = max(abs(px), _TINY), max(abs(py), _TINY), max(abs(pz), _TINY)
+    qx, qy, qz = ax_ * inv_a[0], ay_ * inv_a[1], az_ * inv_a[2]
+    n_inf = max(qx, max(qy, qz))
+    n_1 = qx + qy + qz
+    lo_n = max(n_inf, c_lo * n_1)
+    hi_n = min(n_1, c_hi * n_inf)
+    if not lo_n > 0.0:
+        return -math.inf, math.inf
+    norm = math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
+    return norm - norm / lo_n, norm - norm / hi_n
+
+
 @njit(cache=True)
 def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
     """The voxels of the index box ``[lo, hi)`` with ``|phi| < width``, in one pass.
 
     Returns their centres ``(m, 3)``, radial SDF ``(m,)`` and target values ``(m,)``
     (float64), in the box's C order, as the reference's gather-then-filter gives them.
+    Voxels whose cheap bounds (:func:`_radial_bounds`) put them clearly off the shell are
+    skipped before the exact, logarithm-heavy distance: most of a box deep inside or
+    beyond the primitive. The margin (``1e-7`` relative) dwarfs the rounding of either.
     """
     nx, ny, nz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
     cap = max(nx * ny * nz, 0)
     pts = np.empty((cap, 3))
     phi = np.empty(cap)
     vals = np.empty(cap)
+    inv_a = np.exp(-log_a)
+    c_hi = 2.0 ** (0.5 * (e1 + e2))
+    c_lo = 0.25 * c_hi
+    bounded = e1 <= 2.0 and e2 <= 2.0          # the norms are p-norms with p >= 1
+    margin = width * (1.0 + 1e-7) + 1e-12
     m = 0
     for i in range(lo[0], hi[0]):
         x = -1.0 + voxel * (i + 0.5)
@@ -144,6 +176,10 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
             y = -1.0 + voxel * (j + 0.5)
             for k in range(lo[2], hi[2]):
                 z = -1.0 + voxel * (k + 0.5)
+                if bounded:
+                    below, above = _radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t)
+                    if above < -margin or below > margin:
+                        continue
                 d = point_radial_sdf(x, y, z, e1, e2, log_a, R, t)
                 if abs(d) < width:
                     pts[m, 0], pts[m, 1], pts[m, 2] = x, y, z

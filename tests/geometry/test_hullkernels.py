@@ -15,18 +15,31 @@ def _blob(seed, shape=(9, 11, 7)):
     return mask
 
 
+def _beyond(mask, v, d):
+    """Whether a part voxel lies on the ray from ``v`` along ``d`` (``v`` excluded)."""
+    p = v + d
+    while np.all(p >= 0) and np.all(p < mask.shape):
+        if mask[tuple(p)]:
+            return True
+        p = p + d
+    return False
+
+
 @pytest.mark.parametrize("seed", range(6))
-def test_line_extremes_are_the_first_and_last_voxels_of_every_axis_line(seed):
+def test_line_extremes_are_the_ends_of_every_lattice_line_through_them(seed):
     mask = _blob(seed)
+    assert len(hullkernels.DIRECTIONS) == 13
     want = np.zeros_like(mask)
-    idx = np.argwhere(mask)
-    for x, y, z in idx:
-        ends = []
-        for line, i in ((mask[:, y, z], x), (mask[x, :, z], y), (mask[x, y, :], z)):
-            on = np.flatnonzero(line)
-            ends.append(i in (on[0], on[-1]))
-        want[x, y, z] = all(ends)
-    np.testing.assert_array_equal(hullkernels.line_extremes(mask), np.argwhere(want))
+    for v in np.argwhere(mask):
+        want[tuple(v)] = all(not (_beyond(mask, v, d) and _beyond(mask, v, -d))
+                             for d in hullkernels.DIRECTIONS)
+    got = hullkernels.line_extremes(mask)
+    np.testing.assert_array_equal(got, np.argwhere(want))
+    # Every hull vertex is a candidate.
+    pts = np.argwhere(mask)
+    vertices = {tuple(pts[i]) for i in ConvexHull(pts.astype(float)).vertices}
+    assert vertices <= {tuple(v) for v in got}
+    assert len(got) < len(pts)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -36,3 +49,4 @@ def test_hull_mask_holds_exactly_the_lattice_points_of_the_hull(seed):
     grid = np.argwhere(np.ones_like(mask)).astype(float)
     inside = np.all(grid @ hull.equations[:, :3].T + hull.equations[:, 3] <= 1e-6, axis=1)
     np.testing.assert_array_equal(_hull_mask(mask), inside.reshape(mask.shape))
+

@@ -57,15 +57,19 @@ def test_normal_equations_and_cost_match_the_jacobian():
     assert cost == pytest.approx(float(np.sum(lam * res * res)), rel=1e-12)
 
 
-def test_shell_is_the_filtered_box():
+@pytest.mark.parametrize("shape", [[0.7, 1.3], [0.1, 0.1], [1.0, 1.0], [1.9, 1.9], [0.1, 1.9]])
+@pytest.mark.parametrize("width", [0.03, 0.1])
+def test_shell_is_the_filtered_box(shape, width):
+    # The kernel skips voxels its cheap bounds put off the shell: the kept set must be
+    # exactly the reference's, whatever the shape (boxes, ellipsoids, near-diamonds).
     grid = Grid(40)
     rng = np.random.default_rng(1)
     sdf = rng.normal(size=grid.shape).astype(np.float32)
-    state = SQState(np.array([0.7, 1.3]), np.log([0.3, 0.2, 0.4]),
+    state = SQState(np.array(shape), np.log([0.3, 0.2, 0.4]),
                     Rotation.from_euler("xyz", [20, 30, 40], degrees=True).as_matrix(),
                     np.array([0.1, -0.05, 0.2]))
     field = Field(sdf, grid)
-    width, pad = 0.1, 0.15
+    pad = width + 0.05
     pts, phi, vals = field.shell(state, width, pad)
     from lightsq.geometry.fit import box_of
     ref_pts, ref_vals, _ = field.box(*box_of(state, pad))
@@ -75,3 +79,19 @@ def test_shell_is_the_filtered_box():
     np.testing.assert_array_equal(pts, ref_pts[keep])
     np.testing.assert_array_equal(vals, ref_vals[keep])
     np.testing.assert_allclose(phi, ref_phi[keep], rtol=1e-12, atol=1e-14)
+
+
+def test_radial_bounds_hold_for_every_exponent():
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        e1, e2 = rng.uniform(sq.EPS_MIN, sq.EPS_MAX, 2)
+        log_a = np.log(rng.uniform(0.05, 0.6, 3))
+        R = Rotation.random(random_state=k).as_matrix()
+        t = rng.uniform(-0.3, 0.3, 3)
+        pts = rng.uniform(-1, 1, (300, 3))
+        phi = sqkernels.radial_sdf(pts, e1, e2, log_a, R, t)
+        c_hi = 2.0 ** (0.5 * (e1 + e2))
+        for p, d in zip(pts, phi):
+            lo, hi = sqkernels._radial_bounds(p[0], p[1], p[2], e1, e2, np.exp(-log_a),
+                                              0.25 * c_hi, c_hi, R, t)
+            assert lo - 1e-12 <= d <= hi + 1e-12

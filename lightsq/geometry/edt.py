@@ -1,0 +1,103 @@
+"""Exact squared Euclidean distance transform of a voxel mask, compiled.
+
+The convex split measures the Hausdorff term of hundreds of parts per mesh by a distance
+transform of each part's box (:func:`lightsq.geometry.convexity._max_distance`); SciPy's
+transform builds a feature transform first and costs ~3x this separable one.
+
+Felzenszwalb and Huttenlocher's algorithm (*Distance Transforms of Sampled Functions*,
+2012): the squared distance is separable, so three passes of the 1-D lower envelope of
+parabolas, one per axis, give it exactly (integer squared distances, exact in float64).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_FAR = np.inf
+
+
+@njit(cache=True)
+def _envelope(f, d, v, z):
+    """``d[q] = min_p (q - p)^2 + f[p]`` over the finite ``f[p]`` (``inf`` if none)."""
+    n = f.shape[0]
+    k = -1
+    for q in range(n):
+        fq = f[q]
+        if fq == _FAR:
+            continue
+        if k < 0:
+            k = 0
+            v[0] = q
+            z[0] = -_FAR
+            z[1] = _FAR
+            continue
+        while True:
+            p = v[k]
+            s = ((fq + q * q) - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+                if k < 0:
+                    break
+            else:
+                break
+        k += 1
+        v[k] = q
+        z[k] = -_FAR if k == 0 else s
+        z[k + 1] = _FAR
+    if k < 0:
+        for q in range(n):
+            d[q] = _FAR
+        return
+    j = 0
+    for q in range(n):
+        while z[j + 1] < q:
+            j += 1
+        p = v[j]
+        d[q] = (q - p) * (q - p) + f[p]
+
+
+@njit(cache=True)
+def squared_edt(features):
+    """Squared distance ``(x, y, z)`` float64 from every voxel to the nearest ``True`` voxel
+    of ``features`` (``inf`` everywhere when there is none)."""
+    X, Y, Z = features.shape
+    n = max(X, max(Y, Z))
+    out = np.empty((X, Y, Z))
+    f = np.empty(n)
+    d = np.empty(n)
+    v = np.empty(n, np.int64)
+    z = np.empty(n + 1)
+    for x in range(X):
+        for y in range(Y):
+            for k in range(Z):
+                f[k] = 0.0 if features[x, y, k] else _FAR
+            _envelope(f[:Z], d[:Z], v, z)
+            out[x, y, :] = d[:Z]
+    for x in range(X):
+        for k in range(Z):
+            for y in range(Y):
+                f[y] = out[x, y, k]
+            _envelope(f[:Y], d[:Y], v, z)
+            for y in range(Y):
+                out[x, y, k] = d[y]
+    for y in range(Y):
+        for k in range(Z):
+            for x in range(X):
+                f[x] = out[x, y, k]
+            _envelope(f[:X], d[:X], v, z)
+            for x in range(X):
+                out[x, y, k] = d[x]
+    return out
+
+
+@njit(cache=True)
+def max_masked(values, mask):
+    """Largest of ``values`` where ``mask`` holds (``-inf`` if nowhere)."""
+    best = -_FAR
+    flat_v = values.ravel()
+    flat_m = mask.ravel()
+    for i in range(flat_v.shape[0]):
+        if flat_m[i] and flat_v[i] > best:
+            best = flat_v[i]
+    return best
