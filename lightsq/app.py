@@ -111,25 +111,37 @@ def _version(dist: str) -> str:
         return "unknown"
 
 
-def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
-            source: SourceFile | None = None, given=None):
-    """Load the configured input and run the configured pipeline through its cache.
-
-    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; ``source``
-    then says which file it was read from (:func:`source_of`; unknown when not given).
-    ``pipeline`` is ``build_pipeline(cfg)`` when given already. ``given`` maps artifact
-    names to values supplied instead of computed (see :func:`build_pipeline`).
-    Returns ``(RunResult, mesh, source, path)``.
+def load_input(cfg: DictConfig, mesh=None, source: SourceFile | None = None):
+    """The job's mesh: ``mesh`` when handed over (``source`` names its file, unknown when
+    not given), else ``cfg.input`` loaded (notes logged as warnings). Returns
+    ``(mesh, source, path)``. A bad file fails here, before any stage is built.
     """
-    given = dict(given or {})
-    pipeline = build_pipeline(cfg, tuple(given)) if pipeline is None else pipeline
     path = input_path(cfg)
     if mesh is None:
         mesh, notes = load_mesh(path)
         for note in notes:
             log.warning("%s: %s", path, note)
         source = source_of(path)
-    source = SourceFile() if source is None else source
+    return mesh, (SourceFile() if source is None else source), path
+
+
+def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
+            source: SourceFile | None = None, given=None, loaded: bool = False):
+    """Load the configured input and run the configured pipeline through its cache.
+
+    ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; ``source``
+    then says which file it was read from (:func:`source_of`; unknown when not given);
+    ``loaded=True`` says both come from :func:`load_input` already.
+    ``pipeline`` is ``build_pipeline(cfg)`` when given already. ``given`` maps artifact
+    names to values supplied instead of computed (see :func:`build_pipeline`).
+    Returns ``(RunResult, mesh, source, path)``.
+    """
+    given = dict(given or {})
+    if loaded:
+        path = input_path(cfg)
+    else:
+        mesh, source, path = load_input(cfg, mesh, source)
+    pipeline = build_pipeline(cfg, tuple(given)) if pipeline is None else pipeline
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
     display = progress.terminal_progress(sys.stderr, quiet=bool(cfg.get("quiet", False)))
     hooks = {} if display is None else {"on_start": display.stage_started,
@@ -148,13 +160,17 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None,
     ``source`` names its file, and ``given`` supplies artifacts instead of computing them
     (see :func:`execute`).
     ``metrics["wall_seconds"]`` counts loading the mesh and running every stage; building
-    the stage graph comes first, off the clock, since its first use in a process imports
-    the stage modules, which no later job pays.
+    the stage graph is off the clock, since its first use in a process imports the stage
+    modules, which no later job pays. The mesh is loaded first: a bad input file is
+    refused before that import.
     """
     given = dict(given or {})
-    pipeline = build_pipeline(cfg, tuple(given))
     started = time.perf_counter()
-    result, mesh, source, path = execute(cfg, mesh, pipeline, source, given)
+    mesh, source, _ = load_input(cfg, mesh, source)
+    loading = time.perf_counter() - started
+    pipeline = build_pipeline(cfg, tuple(given))
+    started = time.perf_counter() - loading
+    result, mesh, source, path = execute(cfg, mesh, pipeline, source, given, loaded=True)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}

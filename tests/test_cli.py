@@ -68,27 +68,25 @@ def test_existing_run_folder_is_never_overwritten(sample_runs):
     assert (tmp / "a" / "primitives.json").read_bytes() == before
 
 
-def _bad_inputs(tmp):
-    (tmp / "empty.obj").write_bytes(b"")
-    (tmp / "text.ply").write_text("this is not a mesh\n" * 20)
-    (tmp / "junk.glb").write_bytes(os.urandom(600))
-    (tmp / "mesh.xyz").write_text("0 0 0\n")
-    (tmp / "nofaces.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
-    (tmp / "nan.obj").write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
-    (tmp / "flat.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n")
-    return {"missing.obj": "not found", "empty.obj": "empty", "text.ply": "", "junk.glb": "",
-            "mesh.xyz": "format", "nofaces.obj": "face", "nan.obj": "NaN",
-            "flat.obj": "flat"}
+def _bad_input(tmp, name):
+    """A bad file of each path through the job: absent, a reader's crash, a value check.
+    Every other kind is refused by the loader (tests/io/test_mesh_loading.py)."""
+    if name == "junk.glb":
+        (tmp / name).write_bytes(os.urandom(600))
+    elif name == "nan.obj":
+        (tmp / name).write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    return tmp / name
 
 
-def test_bad_input_gives_one_line_and_writes_nothing(tmp_path):
-    for name, word in _bad_inputs(tmp_path).items():
-        out = tmp_path / f"run_{name}"
-        res = _run([f"input={tmp_path / name}", f"hydra.run.dir={out}",
-                    f"cache.dir={tmp_path / 'cache'}", *FAST], tmp_path)
-        lines = res.stderr.strip().splitlines()
-        assert res.returncode != 0, name
-        assert len(lines) == 1 and name in lines[0], (name, res.stderr)
-        assert word.lower() in lines[0].lower(), (name, lines[0])
-        assert "Traceback" not in res.stderr + res.stdout
-        assert not out.exists(), name
+@pytest.mark.parametrize("name, word", [("missing.obj", "not found"), ("junk.glb", ""),
+                                        ("nan.obj", "NaN")])
+def test_bad_input_gives_one_line_and_writes_nothing(tmp_path, name, word):
+    out = tmp_path / f"run_{name}"
+    res = _run([f"input={_bad_input(tmp_path, name)}", f"hydra.run.dir={out}",
+                f"cache.dir={tmp_path / 'cache'}", *FAST], tmp_path)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode != 0, name
+    assert len(lines) == 1 and name in lines[0], (name, res.stderr)
+    assert word.lower() in lines[0].lower(), (name, lines[0])
+    assert "Traceback" not in res.stderr + res.stdout
+    assert not out.exists(), name

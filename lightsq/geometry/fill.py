@@ -244,12 +244,24 @@ def _mark_leftovers(unfilled, carved, skip, cfg: FillConfig, V, stop: str):
     unfilled[interior] = code[lab]
 
 
+def _interior_box(interior: np.ndarray):
+    """The index box of the ``True`` voxels as slices, or None if there are none.
+
+    Labelling inside it numbers the components as labelling the whole grid does (the
+    raster order of their first voxels is the same), for a fraction of the voxels.
+    """
+    box = ndimage.find_objects(interior.astype(np.int8))
+    return box[0] if box else None
+
+
 def _next_component(carved, skip, cfg: FillConfig, V):
     """The largest fillable component: voxel indices, deepest centre and its depth."""
     interior = (carved < 0) & ~skip
-    labels, n = ndimage.label(interior, structure=_STRUCT26)
-    if n == 0:
+    box = _interior_box(interior)
+    if box is None:
         return None
+    interior, carved = interior[box], carved[box]
+    labels, n = ndimage.label(interior, structure=_STRUCT26)
     lab = labels[interior]
     vals = carved[interior]
     sizes = np.bincount(lab, minlength=n + 1)[1:]
@@ -261,8 +273,9 @@ def _next_component(carved, skip, cfg: FillConfig, V):
         return None
     order = np.lexsort((-depth, -sizes))
     best = next(i for i in order if ok[i])
-    idx = np.nonzero(labels == best + 1)
-    vals = carved[idx]
+    local = np.nonzero(labels == best + 1)
+    vals = carved[local]
     k = int(np.argmin(vals))
+    idx = tuple(i + b.start for i, b in zip(local, box))
     center = -1.0 + V * (np.array([i[k] for i in idx], dtype=np.float64) + 0.5)
     return idx, center, float(-vals[k])

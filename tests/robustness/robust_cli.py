@@ -35,6 +35,25 @@ def lightsq(args, cwd, timeout=180, **popen):
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
+def refused_in_process(args, cwd, monkeypatch, capsys):
+    """``lightsq ARGS`` run by :func:`lightsq.cli.main` in this process, for the refusals
+    decided before Hydra starts (settings, the run folder); ``(exit code, stdout, stderr)``.
+    The same checks through a real process are made once per kind by the tests that use
+    :func:`lightsq`; this keeps the many spellings from paying a process start each."""
+    from lightsq import cli
+
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(sys, "argv", ["lightsq", *map(str, args)])
+    try:
+        cli.main()
+    except SystemExit as stop:
+        code = stop.code
+    else:
+        raise AssertionError("the command was not refused")
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
 def assert_one_error_line(stderr: str, stdout: str = "", *words: str, prefix="lightsq: error: "):
     """Exactly one stderr line, the error prefix, every word in it, no traceback anywhere."""
     lines = stderr.strip().splitlines()

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from robust_cli import CHEAP, assert_one_error_line, lightsq, snapshot
+from robust_cli import CHEAP, assert_one_error_line, lightsq, refused_in_process, snapshot
 
 RUN_FILES = {"primitives.json", "primitives.glb", "parts.glb", "primitives.usda",
              "metrics.json", "lightsq.log", ".hydra"}
@@ -27,21 +27,32 @@ def _leftovers(parent):
     return [p.name for p in parent.iterdir() if ".run-" in p.name or p.name.startswith(".trash-")]
 
 
+def _refused(args, cwd, monkeypatch, capsys, real: bool):
+    """Exit code, stdout and stderr of a refused ``lightsq ARGS``, through a real process
+    when ``real``."""
+    if real:
+        res = lightsq(args, cwd)
+        return res.returncode, res.stdout, res.stderr
+    return refused_in_process(args, cwd, monkeypatch, capsys)
+
+
 @pytest.mark.parametrize("spelling", [
     ["hydra.run.dir='{D}'"],
     ["++hydra.run.dir={D}"],
     ["hydra.run.dir=${{oc.env:LIGHTSQ_TEST_DIR}}"],
     ["hydra.run.dir={tmp}/other", "hydra.run.dir={D}"],
 ], ids=["quoted", "plusplus", "interpolated", "twice"])
-def test_non_empty_run_folder_is_refused_however_it_is_spelled(tmp_path, spelling, monkeypatch):
+def test_non_empty_run_folder_is_refused_however_it_is_spelled(tmp_path, spelling, monkeypatch,
+                                                               capsys):
     folder = _user_folder(tmp_path)
     before = snapshot(folder)
     monkeypatch.setenv("LIGHTSQ_TEST_DIR", str(folder))
     args = [s.format(D=folder, tmp=tmp_path) for s in spelling]
     # A bad input used to delete D once the guard was passed: it must now never be read.
-    res = lightsq([*args, f"input={tmp_path / 'missing.obj'}", *CHEAP], tmp_path)
-    assert res.returncode == 1
-    assert_one_error_line(res.stderr, res.stdout, str(folder), "not empty")
+    code, out, err = _refused([*args, f"input={tmp_path / 'missing.obj'}", *CHEAP], tmp_path,
+                              monkeypatch, capsys, real=spelling[0].endswith("'{D}'"))
+    assert code == 1
+    assert_one_error_line(err, out, str(folder), "not empty")
     assert snapshot(folder) == before
     assert not (tmp_path / "other").exists() and not _leftovers(tmp_path)
 
@@ -85,15 +96,16 @@ def test_two_runs_into_one_folder_one_fails_cleanly(warm):
 
 
 @pytest.mark.parametrize("where", ["file", "proc"])
-def test_unusable_run_folder_gives_one_line(tmp_path, box, where):
+def test_unusable_run_folder_gives_one_line(tmp_path, box, where, monkeypatch, capsys):
     if where == "file":
         folder = tmp_path / "taken"
         folder.write_text("a file\n")
     else:
         folder = "/proc/lightsq-run"
-    res = lightsq([f"hydra.run.dir={folder}", f"input={box}", *CHEAP], tmp_path)
-    assert res.returncode == 1
-    assert_one_error_line(res.stderr, res.stdout, str(folder))
+    code, out, err = _refused([f"hydra.run.dir={folder}", f"input={box}", *CHEAP], tmp_path,
+                              monkeypatch, capsys, real=where == "file")
+    assert code == 1
+    assert_one_error_line(err, out, str(folder))
     if where == "file":
         assert folder.read_text() == "a file\n"
 

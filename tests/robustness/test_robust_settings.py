@@ -2,18 +2,27 @@
 
 import pytest
 
-from robust_cli import CHEAP, assert_one_error_line, lightsq
+from robust_cli import CHEAP, assert_one_error_line, lightsq, refused_in_process
 from lightsq.api import load_config
 from lightsq.errors import ConfigError
 from lightsq.settings import MAX_RESOLUTION, check
 
 
-@pytest.mark.parametrize("value", ["-5", "abc", "0", "4", "3", "2000", "1.5", "true"])
-def test_bad_resolution_is_refused_before_anything_is_written(tmp_path, box, value):
+def test_bad_resolution_is_refused_before_anything_is_written(tmp_path, box):
     res = lightsq([f"input={box}", f"hydra.run.dir={tmp_path / 'R'}", *CHEAP,
-                   f"stage.voxelize.resolution={value}"], tmp_path)
+                   "stage.voxelize.resolution=abc"], tmp_path)
     assert res.returncode == 1
     assert_one_error_line(res.stderr, res.stdout, "stage.voxelize.resolution")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", ["-5", "0", "4", "3", "2000", "1.5", "true"])
+def test_every_bad_resolution_is_refused(tmp_path, box, value, monkeypatch, capsys):
+    code, out, err = refused_in_process([f"input={box}", f"hydra.run.dir={tmp_path / 'R'}",
+                                         *CHEAP, f"stage.voxelize.resolution={value}"],
+                                        tmp_path, monkeypatch, capsys)
+    assert code == 1
+    assert_one_error_line(err, out, "stage.voxelize.resolution")
     assert list(tmp_path.iterdir()) == []
 
 
