@@ -11,9 +11,11 @@ seed: 0
 # At most this many primitives (any pipeline; null: no budget): the budget node greedily
 # drops or merges primitives, whichever costs the least voxel IoU (conf/stage/budget).
 max_primitives: null
-# The superquadric fit's settings, shared by block, regrow and fill (Appendix: the
-# optimisation parameters are the same through all three stages).
+# The superquadric fit's settings (lightsq.geometry.fit.FitConfig), shared by block,
+# regrow, fill, budget and multiscale as their `fit: ${fit}` (Appendix: the optimisation
+# parameters are the same through all stages).
 fit:
+  _target_: lightsq.geometry.fit.FitConfig
   w: 0.02               # Eq. (5) coverage prior 1/N~ (Appendix: N~ = 50)
   C: 1.0                # Eq. (5) inside-voxel decay constant
   normalized_pdf: false # true: the matching term is the normalised Gaussian density
@@ -22,6 +24,16 @@ fit:
   tau_start: 4.0        # fit truncation annealed from this many voxels ...
   tau_end: 1.0          # ... down to this (carving always uses tau = V)
   band: 2.0             # active region: shell |phi| < band * tau around the primitive
+# Adaptive residual pruning's thresholds (§3.4; lightsq.geometry.prune.PruneConfig),
+# shared by the prune node and the fill's exact in-loop mode (stage.fill.prune_in_loop).
+prune:
+  _target_: lightsq.geometry.prune.PruneConfig
+  p_main: 0.5           # P_M: main when more than this share of its sphere is untouched
+  p_connector: 0.5      # P_C
+  p_offcut: 0.5         # P_O
+  t_main: 1.0           # T_M in voxels (Appendix: V)
+  t_connector: 1.5      # T_C (1.5 V)
+  t_offcut: 2.5         # T_O (2.5 V)
 # Render preview.png (the input beside its primitives) into the run folder.
 preview: true
 # Progress lines on stderr while the stages run (only when stderr is a terminal).
@@ -74,7 +86,7 @@ hydra:
       Main options:
         hydra.run.dir=DIR                 the run folder (default outputs/runs/<time>_<pipeline>)
         stage.voxelize.resolution=100     SDF grid resolution per axis
-        stage.fill.w=0.02                 coverage prior (smaller: fewer, larger primitives)
+        fit.w=0.02                        coverage prior (smaller: fewer, larger primitives)
         stage/convex_split=coacd          swap one stage's implementation (stage/NODE=IMPL)
         stage.multiscale.targets=auto     refine the worst-fitting primitives (or [3,7])
         physics=true physics.density=1000 also write physics/model.xml (MJCF) and model.urdf

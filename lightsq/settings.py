@@ -2,11 +2,13 @@
 number's range.
 
 Types come from the stage dataclasses' annotations (``int`` takes integers only, ``float``
-any finite real number, ``bool`` true/false). Every number must be finite and not
-negative, except where :data:`RANGES` says otherwise; :data:`RANGES` also bounds the
-settings whose size is memory: the grids are ``resolution³`` voxels, and each grid-sized
-array takes ``8 · resolution³`` bytes (134 MB at the maximum, 256; the pipeline holds
-several at once).
+any finite real number, ``bool`` true/false); a parameter that is itself a config
+dataclass (a stage's ``fit: FitConfig``, usually ``${fit}``) has its fields checked the
+same way, each named by the key it comes from (``fit.w (through stage.block.fit.w)``).
+Every number must be finite and not negative, except where :data:`RANGES` says
+otherwise; :data:`RANGES` also bounds the settings whose size is memory: the grids are
+``resolution³`` voxels, and each grid-sized array takes ``8 · resolution³`` bytes
+(134 MB at the maximum, 256; the pipeline holds several at once).
 """
 
 from __future__ import annotations
@@ -53,22 +55,43 @@ def check(cfg: DictConfig) -> None:
         except Exception as err:  # noqa: BLE001 - Hydra wraps the import error
             raise ConfigError(f"stage.{name}._target_: cannot import {stage_cfg._target_} "
                               f"({err.__class__.__name__})") from None
-        if not dataclasses.is_dataclass(cls):
+        if dataclasses.is_dataclass(cls):
+            _fields(cls, stage_cfg, f"stage.{name}", None)
+
+
+def _fields(cls: type, node: DictConfig, key: str, source: str | None) -> None:
+    """The fields of dataclass ``cls`` set in ``node`` (the config at ``key``, which
+    interpolates the one at ``source`` when not ``None``)."""
+    hints = typing.get_type_hints(cls)
+    for field in dataclasses.fields(cls):
+        if field.name not in node:
             continue
-        hints = typing.get_type_hints(cls)
-        for field in dataclasses.fields(cls):
-            if field.name in stage_cfg:
-                key = f"stage.{name}.{field.name}"
-                _check(key, _source(stage_cfg, field.name, key), stage_cfg[field.name],
-                       hints[field.name])
+        at = f"{key}.{field.name}"
+        origin = _source(node, field.name)
+        origin = origin or (f"{source}.{field.name}" if source else None)
+        value = node[field.name]
+        nested = _config_class(hints[field.name])
+        if nested is not None and isinstance(value, DictConfig):
+            _fields(nested, value, at, origin)
+        else:
+            _check(at, f"{origin} (through {at})" if origin else at, value, hints[field.name])
 
 
-def _source(node: DictConfig, field: str, key: str) -> str:
-    """The key a setting comes from: ``fit.w`` for ``stage.block.w: ${fit.w}``."""
+def _config_class(hint) -> type | None:
+    """The dataclass an annotation names (``FitConfig``, ``PruneConfig | None``), or None."""
+    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+    kinds = [a for a in (typing.get_args(hint) if union else (hint,)) if a is not type(None)]
+    if len(kinds) == 1 and isinstance(kinds[0], type) and dataclasses.is_dataclass(kinds[0]):
+        return kinds[0]
+    return None
+
+
+def _source(node: DictConfig, field: str) -> str | None:
+    """The key a setting is interpolated from (``fit`` for ``fit: ${fit}``), or None."""
     raw = node._get_node(field)._value()
     if isinstance(raw, str) and raw.startswith("${") and raw.endswith("}") and ":" not in raw:
-        return f"{raw[2:-1]} (through {key})"
-    return key
+        return raw[2:-1]
+    return None
 
 
 def _check(key: str, label: str, value, hint) -> None:

@@ -21,6 +21,7 @@ from ..api import load_config
 from ..app import execute
 from ..metrics import score
 from ..stages import keys
+from ..stages.multiscale import replace_targets
 
 
 def measure(mesh_path: str, k: int, overrides=()) -> dict:
@@ -30,8 +31,12 @@ def measure(mesh_path: str, k: int, overrides=()) -> dict:
     art = result.artifacts
     stage = instantiate(cfg.stage.multiscale, _convert_="all", targets="auto")
     started = time.perf_counter()
-    refined, report = stage.refine(tuple(art[keys.PRIMITIVES.name]), mesh,
-                                   art[keys.FRAME.name], art[keys.SDF.name], art[keys.GRID.name])
+    prims = tuple(art[keys.PRIMITIVES.name])
+    found = stage.refinements(prims, mesh, art[keys.FRAME.name], art[keys.SDF.name],
+                              art[keys.GRID.name])
+    refined = replace_targets(prims, found)
+    report = [{"id": i, "before": r.before, "after": r.after, "choice": r.choice,
+               "n": len(r.primitives)} for i, r in found.items()]
     seconds = time.perf_counter() - started
     after = score(art[keys.REFERENCE.name], art[keys.SDF.name] < 0, refined,
                   art[keys.FRAME.name], art[keys.GRID.name])

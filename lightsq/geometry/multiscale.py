@@ -23,7 +23,8 @@ makes a region's IoU worse at the resolution it was refined at (coverage spillin
 the region or into a neighbour counts against a candidate).
 
 Local fit quality (:func:`worst_fits`, by default the mean surface error) picks the worst
-primitives for ``auto`` targets.
+primitives for ``auto`` targets; :func:`refine_primitives` refines a set of targets of
+one abstraction.
 """
 
 from __future__ import annotations
@@ -36,7 +37,9 @@ from . import superquadric as sq
 from .blocks import block_fit, regrow
 from .carve import carve_into
 from .fill import FillConfig, carving_fill
+from .fit import FitConfig
 from .grid import Grid
+from .meshsdf import MeshSDF
 from .occupancy import union_inside
 
 
@@ -214,6 +217,79 @@ def refine_region(region: Region, cfg: FillConfig, options=(2, 1, "refit", "stac
         if cand and iou > best.after:
             best = Refinement(cand, before, iou, opt)
     return best
+
+
+def split_options(splits) -> tuple:
+    """``splits`` (one option or a sequence) checked: partition counts (>= 1) and the
+    names of :data:`NAMED`. Raises ``ValueError`` naming the first bad option."""
+    opts = splits if isinstance(splits, (list, tuple)) else (splits,)
+    out = []
+    for o in opts:
+        if o in NAMED:
+            out.append(o)
+        elif isinstance(o, int) and not isinstance(o, bool) and o >= 1:
+            out.append(int(o))
+        else:
+            raise ValueError(f"{o!r} is neither a partition count (>= 1) nor one of "
+                             f"{', '.join(NAMED)}")
+    return tuple(out)
+
+
+def region_fill_config(fit: FitConfig, voxel_factor: float, min_radius: float,
+                       min_component_voxels: int, min_new_voxels: int,
+                       max_failures: int) -> FillConfig:
+    """The region's carving fill: sizes given in main-grid voxels, on a grid
+    ``voxel_factor`` times finer (lengths scale by it, voxel counts by its cube)."""
+    f = voxel_factor
+    return FillConfig(fit=fit, min_radius=min_radius * f,
+                      min_component_voxels=int(min_component_voxels * f ** 3),
+                      min_new_voxels=int(min_new_voxels * f ** 3), init_reach=np.inf,
+                      max_failures=max_failures)
+
+
+def region_resolution(scale, delta: float, voxel: float, voxel_factor: float,
+                      max_resolution: int) -> int:
+    """Cells per axis of a region's grid with voxels ``voxel_factor`` times finer than
+    ``voxel``, for a primitive of scales ``scale`` (3,) dilated by ``delta`` (at least
+    16, at most ``max_resolution``)."""
+    L = float(np.max(scale)) + delta
+    return int(np.clip(np.ceil(2 * L * voxel_factor / voxel), 16, max_resolution))
+
+
+def refine_primitives(primitives, targets, vertices: np.ndarray, faces: np.ndarray,
+                      grid: Grid, cfg: FillConfig, options=(2, 1, "refit", "stack"), *,
+                      delta: float = 0.04, voxel_factor: float = 2.0,
+                      max_resolution: int = 128, min_ratio: float = 0.5,
+                      sign: str = "auto", sign_rays: int = 3) -> dict:
+    """Refine each target of an abstraction in its own region (:func:`refine_region`).
+
+    Parameters
+    ----------
+    primitives : sequence of (shape, scale, rotation, translation)
+        The abstraction, normalized frame.
+    targets : iterable of int
+        Indices into ``primitives``.
+    vertices : (n, 3) float
+        The mesh in the normalized frame (the regions are sampled from it).
+    faces : (m, 3) int
+    grid : Grid
+        The main grid (its voxel sets the regions' resolution).
+    cfg : FillConfig
+        The regions' fill (:func:`region_fill_config`).
+
+    Returns
+    -------
+    dict index -> Refinement, for the targets in increasing order
+    """
+    sdf_at = MeshSDF(vertices, faces, sign, sign_rays)
+    out = {}
+    for i in sorted(set(targets)):
+        target = primitives[i]
+        others = [q for j, q in enumerate(primitives) if j != i]
+        res = region_resolution(target[1], delta, grid.voxel, voxel_factor, max_resolution)
+        out[i] = refine_region(Region(target, others, sdf_at, delta, res), cfg, options,
+                               min_ratio)
+    return out
 
 
 #: Rankings :func:`worst_fits` knows.

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .history import FillHistory
+
 MAIN, CONNECTOR, OFFCUT = "main", "connector", "offcut"
 
 
@@ -99,7 +101,7 @@ def sphere_updates(groups, voxels: int, ignore=frozenset()):
     return (1.0 - touched / voxels if voxels else 1.0), carvers
 
 
-def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig,
+def prune_history(history: FillHistory, fixed_main: set, voxel: float, cfg: PruneConfig,
                   forget_discarded: bool = True):
     """Classify every accepted fill candidate of a history, in fill order.
 
@@ -110,9 +112,9 @@ def prune_history(history, fixed_main: set, voxel: float, cfg: PruneConfig,
 
     Parameters
     ----------
-    history : FillHistory-like
-        Arrays ``radius``, ``primitive``, ``sphere_voxels`` and ``groups()``, each row's
-        updated voxels grouped by their set of updaters.
+    history : FillHistory
+        The fill's attempts: their ``radius``, ``primitive`` and ``sphere_voxels``, and
+        (``groups()``) each row's updated voxels grouped by their set of updaters.
     fixed_main : set of int
         Ids that are main whatever the history says (block and regrow primitives).
     voxel : float

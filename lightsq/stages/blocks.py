@@ -2,54 +2,57 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..geometry.blocks import block_fit, regrow
+from ..geometry.fit import FitConfig
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
-from .fitparams import FitParams
 
 
 @dataclass(frozen=True)
-class Block(FitParams, Stage):
+class Block(Stage):
     """Fit at most one superquadric (K = 1) to each part, on the part's own SDF."""
 
     inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID)
     outputs = (keys.BLOCK_PRIMITIVES,)
-    version = 2
+    version = 3  # 3: the fit settings as one FitConfig parameter (the same results)
 
     min_voxels: int = 20
     min_part_iou: float = 0.0
     settle_ties: bool = True
+    fit: FitConfig = field(default_factory=FitConfig)
 
     def __call__(self, merged_parts, sdf, grid):
         with threadpool_limits(1):
             found, _ = block_fit(np.asarray(merged_parts), np.asarray(sdf), grid,
-                                 self.fit_config(), self.min_voxels, self.min_part_iou,
+                                 self.fit, self.min_voxels, self.min_part_iou,
                                  self.settle_ties)
-        return {"block_primitives": tuple(Primitive.make(i, *p, stage="block", category="main")
-                                    for i, p in enumerate(found))}
+        prims = tuple(Primitive.make(i, *p, stage="block", category="main")
+                      for i, p in enumerate(found))
+        return {keys.BLOCK_PRIMITIVES.name: prims}
 
 
 @dataclass(frozen=True)
-class Regrow(FitParams, Stage):
+class Regrow(Stage):
     """Eq. (7): refit each block primitive against the shape carved by all the others."""
 
     inputs = (keys.BLOCK_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER)
-    version = 1
+    version = 2  # 2: the fit settings as one FitConfig parameter (the same results)
 
     min_voxels: int = 20
+    fit: FitConfig = field(default_factory=FitConfig)
 
     def __call__(self, block_primitives, sdf, grid):
         block = [p.params() for p in block_primitives]
         with threadpool_limits(1):
             params, moved, carved, owner = regrow(block, np.asarray(sdf), grid,
-                                                  self.fit_config(), self.min_voxels)
+                                                  self.fit, self.min_voxels)
         prims = tuple(Primitive.make(i, *p, stage="regrow" if m else "block", category="main")
                       for i, (p, m) in enumerate(zip(params, moved)))
-        return {"primitives": prims, "carved_sdf": carved, "owner": owner}
+        return {keys.PRIMITIVES.name: prims, keys.CARVED_SDF.name: carved, keys.OWNER.name: owner}

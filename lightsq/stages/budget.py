@@ -7,41 +7,42 @@ null it passes the primitives through unchanged.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..geometry.budget import BudgetConfig, reduce_to_budget
+from ..geometry.fit import FitConfig
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
-from .fitparams import FitParams
 
 
 @dataclass(frozen=True)
-class GreedyBudget(FitParams, Stage):
+class GreedyBudget(Stage):
     """Drop a primitive or merge two neighbours (refitted), cheapest IoU first, until at
     most ``max_primitives`` are left (``None``: off).
 
     ``reach`` (voxels): merge only primitives this close; ``max_fits``: new merge fits per
-    step. A merged primitive keeps the stage and category of the source listed first.
-    Primitives are renumbered ``0..N-1`` in the order of their first source.
+    step; ``fit``: the merged primitives' fit settings. A merged primitive keeps the stage
+    and category of the source listed first. Primitives are renumbered ``0..N-1`` in the order of their first source.
     """
 
     inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 1
+    version = 2  # 2: the fit settings as one FitConfig parameter (the same results)
 
     max_primitives: int | None = None
+    fit: FitConfig = field(default_factory=FitConfig)
     reach: float = 2.0
     max_fits: int = 4
 
     def __call__(self, unbudgeted_primitives, sdf, grid):
         prims = tuple(unbudgeted_primitives)
         if self.max_primitives is None:
-            return {"primitives": prims}
-        cfg = BudgetConfig(self.max_primitives, self.fit_config(), self.reach, self.max_fits)
+            return {keys.PRIMITIVES.name: prims}
+        cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits)
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
         out = []
@@ -52,4 +53,4 @@ class GreedyBudget(FitParams, Stage):
             else:
                 out.append(Primitive.make(len(out), *params, stage=first.stage,
                                           category=first.category))
-        return {"primitives": tuple(out)}
+        return {keys.PRIMITIVES.name: tuple(out)}

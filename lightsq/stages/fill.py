@@ -2,51 +2,56 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..geometry.fill import FillConfig, carving_fill
-from ..geometry.prune import PruneConfig
+from ..geometry.fit import FitConfig
+from ..geometry.history import FillHistory
 from ..geometry.mps import marching_primitives
+from ..geometry.prune import PruneConfig
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
-from .fitparams import FitParams
-from .history import FillHistory
 
 
 @dataclass(frozen=True)
-class CarvingFill(FitParams, Stage):
+class CarvingFill(Stage):
     """Light-SQ's fill: relaxed weights (Eq. 5) and SDF carving (Eq. 6) after every fit.
 
-    Lengths are in voxels. ``w``/``C`` are Eq. (5)'s prior and decay constant; the fit
-    truncation is annealed from ``tau_start`` to ``tau_end`` (see ``geometry.fit``).
+    Lengths are in voxels. ``fit`` holds Eq. (5)'s prior ``w`` and decay constant ``C``
+    and the fit truncation, annealed from ``tau_start`` to ``tau_end`` (see
+    :mod:`lightsq.geometry.fit`).
     """
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 6  # 6: the history records why each rejected component was left
+    version = 7  # 7: the fit and pruning settings as config parameters (the same results)
 
+    fit: FitConfig = field(default_factory=FitConfig)
     max_primitives: int = 200
     min_component_voxels: int = 30
     min_radius: float = 1.0
     min_new_voxels: int = 20
     min_precision: float = 0.7
     #: The paper's exact pruning: skip a component inside the loop when its inscribed
-    #: sphere is below its category's threshold (shares ``prune_p``, radii ``prune_t`` in
-    #: voxels, each as main, connector, offcut). Off: the prune node filters afterwards.
+    #: sphere is below its category's threshold (``prune``; the prune node's defaults
+    #: when not given). Off: the prune node filters afterwards, and ``prune`` is dropped
+    #: (``None``), so the thresholds are no part of the fill's cache key.
     prune_in_loop: bool = False
-    prune_p: tuple = (0.5, 0.5, 0.5)
-    prune_t: tuple = (1.0, 1.5, 2.5)
+    prune: PruneConfig | None = None
+
+    def __post_init__(self):
+        kept = (self.prune or PruneConfig()) if self.prune_in_loop else None
+        object.__setattr__(self, "prune", kept)
 
     def config(self) -> FillConfig:
-        prune = PruneConfig(*self.prune_p, *self.prune_t) if self.prune_in_loop else None
-        return FillConfig(fit=self.fit_config(), max_primitives=self.max_primitives,
+        return FillConfig(fit=self.fit, max_primitives=self.max_primitives,
                           min_component_voxels=self.min_component_voxels,
                           min_radius=self.min_radius, min_new_voxels=self.min_new_voxels,
-                          min_precision=self.min_precision, prune=prune)
+                          min_precision=self.min_precision, prune=self.prune)
 
     def _fill(self, sdf, grid, prior=(), owner=None):
         # Small repeated LM solves run ~10x slower with two BLAS threads than with one.
@@ -59,8 +64,8 @@ class CarvingFill(FitParams, Stage):
                            category=cats.get(len(prior) + i, "main"))
             for i, p in enumerate(result.primitives))
         history = FillHistory.from_attempts(result.attempts, result.unfilled)
-        return {"primitives": prims, "carved_sdf": result.carved, "owner": result.owner,
-                "fill_history": history}
+        return {keys.PRIMITIVES.name: prims, keys.CARVED_SDF.name: result.carved,
+                keys.OWNER.name: result.owner, keys.FILL_HISTORY.name: history}
 
     def __call__(self, sdf, grid):
         return self._fill(sdf, grid)
@@ -75,7 +80,7 @@ class ResumeFill(CarvingFill):
     """
 
     inputs = (keys.SDF, keys.GRID, keys.PRIOR_PRIMITIVES, keys.PRIOR_OWNER)
-    version = 3  # 3: the history records why each rejected component was left
+    version = 4  # 4: the fit and pruning settings as config parameters (the same results)
 
     def __call__(self, sdf, grid, prior_primitives, prior_owner):
         return self._fill(sdf, grid, tuple(prior_primitives), np.asarray(prior_owner))
@@ -98,5 +103,5 @@ class MarchingPrimitivesFill(Stage):
             found = marching_primitives(np.asarray(sdf), grid,
                                         truncation_voxels=self.truncation_voxels,
                                         max_primitives=self.max_primitives, seed=self.seed)
-        return {"primitives": tuple(Primitive.make(i, *p, stage="fill")
-                                    for i, p in enumerate(found))}
+        return {keys.PRIMITIVES.name: tuple(Primitive.make(i, *p, stage="fill")
+                                            for i, p in enumerate(found))}

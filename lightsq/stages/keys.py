@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.grid import Grid
+from ..geometry.history import FillHistory
 from ..io.mesh import Mesh, SourceFile
 from ..pipeline import Key
 from ..metrics import Reference
 from ..primitives import Frame
-from .history import FillHistory, PartGraph
+from .history import PartGraph
 
 MESH = Key("mesh", Mesh, "input mesh in its own coordinates")
 SOURCE = Key("source", SourceFile, "the input file (path and content hash)")

@@ -10,38 +10,35 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..errors import ConfigError
-from ..geometry.meshsdf import MeshSDF
-from ..geometry.multiscale import MEASURES, NAMED, Region, refine_region, worst_fits
+from ..geometry.fit import FitConfig
+from ..geometry.multiscale import (MEASURES, Refinement, refine_primitives, region_fill_config,
+                                   split_options, worst_fits)
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
-from .fitparams import FitParams
-from ..geometry.fill import FillConfig
 
 log = logging.getLogger("lightsq.stages")
 
 
 @dataclass(frozen=True)
-class GridSplit(FitParams, Stage):
+class GridSplit(Stage):
     """Replace each target primitive by the carving fill of its region, split evenly.
 
     ``targets``: a list of primitive ids (those of the run's ``primitives.json`` before
     refinement), ``"auto"`` for the ``k`` primitives with the worst local fit
     (``auto_measure``: ``"mean"`` surface error or ``"total"`` misfit volume, see
     :func:`~lightsq.geometry.multiscale.worst_fits`), or empty for no refinement.
-    ``delta`` dilates the region (normalized units); the region is sampled at
-    ``resolution^3`` from the mesh; each candidate of ``splits`` (partition counts per
-    axis, ``"refit"``, ``"stack"``) is fitted, and the best by IoU inside the region
-    replaces the target, which stays when no candidate beats it
-    (:func:`~lightsq.geometry.multiscale.refine_region`).
+    The other fields are :func:`~lightsq.geometry.multiscale.refine_primitives`' settings
+    (sizes in main-grid voxels); ``fit`` is the shared fit with its prior ``w`` replaced.
     Either way a target's result is tagged ``stage: multiscale``.
     """
 
     inputs = (keys.PRUNED_PRIMITIVES, keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 7  # 7: winding-number sign of the region's samples
+    version = 8  # 8: the fit settings as one FitConfig parameter (the same results)
 
-    w: float = 0.1  # Eq. (5) prior for the finer fits (see conf/stage/multiscale)
+    fit: FitConfig = field(default_factory=FitConfig)
+    w: float = 0.1  # Eq. (5) prior for the finer fits, replacing fit.w (conf/stage/multiscale)
     targets: object = field(default_factory=list)
     k: int = 3
     auto_measure: str = "mean"
@@ -57,7 +54,37 @@ class GridSplit(FitParams, Stage):
     min_new_voxels: int = 4
     max_failures: int = 10
 
+    def __call__(self, pruned_primitives, mesh, frame, sdf, grid):
+        prims = tuple(pruned_primitives)
+        refined = self.refinements(prims, mesh, frame, sdf, grid)
+        return {keys.PRIMITIVES.name: replace_targets(prims, refined)}
+
+    def refinements(self, prims, mesh, frame, sdf, grid) -> dict[int, Refinement]:
+        """Each target's :class:`~lightsq.geometry.multiscale.Refinement`, by id."""
+        chosen = self.chosen(prims, np.asarray(sdf), grid)
+        if not chosen:
+            return {}
+        options = self.split_options()  # checked before the mesh SDF is built
+        cfg = region_fill_config(dataclasses.replace(self.fit, w=self.w), self.voxel_factor,
+                                 self.min_radius, self.min_component_voxels,
+                                 self.min_new_voxels, self.max_failures)
+        at = [i for i, p in enumerate(prims) if p.id in chosen]
+        with threadpool_limits(1):
+            found = refine_primitives([p.params() for p in prims], at,
+                                      frame.to_normalized(mesh.vertices), mesh.faces, grid, cfg,
+                                      options, delta=self.delta, voxel_factor=self.voxel_factor,
+                                      max_resolution=self.max_resolution,
+                                      min_ratio=self.split_min_ratio, sign=self.sign,
+                                      sign_rays=self.sign_rays)
+        out = {prims[i].id: r for i, r in found.items()}
+        for pid, r in out.items():
+            log.info("multiscale: primitive %d: local IoU %.3f -> %.3f (%s)", pid, r.before,
+                     r.after, "kept" if r.choice is None
+                     else f"{r.choice}: {len(r.primitives)} primitives")
+        return out
+
     def chosen(self, prims, sdf, grid) -> list[int]:
+        """The target ids: ``targets`` checked, or the ``k`` worst fits for ``"auto"``."""
         if self.targets in ("auto", ["auto"]):
             if self.auto_measure not in MEASURES:
                 raise ConfigError(f"stage.multiscale.auto_measure: {self.auto_measure!r} is "
@@ -70,69 +97,22 @@ class GridSplit(FitParams, Stage):
                               f"(this run has ids 0..{len(prims) - 1})")
         return sorted(set(ids))
 
-    def resolution_for(self, prim, grid) -> int:
-        """Cells per axis of the region's grid for voxels ``voxel_factor`` times finer."""
-        L = float(np.max(prim.a)) + self.delta
-        return int(np.clip(np.ceil(2 * L * self.voxel_factor / grid.voxel), 16,
-                           self.max_resolution))
-
-    def __call__(self, pruned_primitives, mesh, frame, sdf, grid):
-        out, _ = self.refine(tuple(pruned_primitives), mesh, frame, sdf, grid)
-        return {"primitives": out}
-
-    def refine(self, prims, mesh, frame, sdf, grid):
-        """The primitives with every target refined, and one report row per target:
-        ``{"id", "before", "after", "choice", "n"}`` (local IoUs, the winning option or
-        ``None`` when the target stays, and how many primitives replace it)."""
-        chosen = self.chosen(prims, np.asarray(sdf), grid)
-        if not chosen:
-            return prims, []
-        options = self.split_options()  # checked before the mesh SDF is built
-        sdf_at = MeshSDF(frame.to_normalized(mesh.vertices), mesh.faces, self.sign,
-                         self.sign_rays)
-        cfg = self.fill_config()
-        out, report = [], []
-        with threadpool_limits(1):
-            for p in prims:
-                if p.id not in chosen:
-                    out.append(dataclasses.replace(p, id=len(out)))
-                    continue
-                region = self.region(p, prims, sdf_at, grid)
-                r = refine_region(region, cfg, options, self.split_min_ratio)
-                log.info("multiscale: primitive %d: local IoU %.3f -> %.3f (%s)", p.id, r.before,
-                         r.after, "kept" if r.choice is None
-                         else f"{r.choice}: {len(r.primitives)} primitives")
-                report.append({"id": p.id, "before": r.before, "after": r.after,
-                               "choice": r.choice, "n": len(r.primitives)})
-                # A target nothing beats comes back as itself (``[target]``), tagged like
-                # every target's result so ids stay in step (``viewer.runs.target_id``).
-                for params in r.primitives:
-                    out.append(Primitive.make(len(out), *params, stage="multiscale",
-                                              category=p.category))
-        return tuple(out), report
-
     def split_options(self) -> tuple:
-        """``splits`` checked: partition counts (>= 1) and the names of ``NAMED``."""
-        opts = self.splits if isinstance(self.splits, (list, tuple)) else (self.splits,)
-        out = []
-        for o in opts:
-            if o in NAMED:
-                out.append(o)
-            elif isinstance(o, int) and not isinstance(o, bool) and o >= 1:
-                out.append(int(o))
-            else:
-                raise ConfigError(f"stage.multiscale.splits: {o!r} is neither a partition "
-                                  f"count (>= 1) nor one of {', '.join(NAMED)}")
-        return tuple(out)
+        try:
+            return split_options(self.splits)
+        except ValueError as err:
+            raise ConfigError(f"stage.multiscale.splits: {err}") from None
 
-    def fill_config(self) -> FillConfig:
-        """The region's fill: the stage's sizes (main-grid voxels) on the finer grid."""
-        f = self.voxel_factor
-        return FillConfig(fit=self.fit_config(), min_radius=self.min_radius * f,
-                          min_component_voxels=int(self.min_component_voxels * f ** 3),
-                          min_new_voxels=int(self.min_new_voxels * f ** 3), init_reach=np.inf,
-                          max_failures=self.max_failures)
 
-    def region(self, prim, prims, sdf_at, grid) -> Region:
-        others = [q.params() for q in prims if q.id != prim.id]
-        return Region(prim.params(), others, sdf_at, self.delta, self.resolution_for(prim, grid))
+def replace_targets(prims, refined: dict) -> tuple:
+    """``prims`` with each refined target (by id) replaced by its refinement's primitives,
+    renumbered ``0..N-1``. A target nothing beat comes back as itself (``[target]``),
+    tagged like every target's result so ids stay in step (``viewer.runs.target_id``)."""
+    out = []
+    for p in prims:
+        if p.id not in refined:
+            out.append(dataclasses.replace(p, id=len(out)))
+            continue
+        for params in refined[p.id].primitives:
+            out.append(Primitive.make(len(out), *params, stage="multiscale", category=p.category))
+    return tuple(out)

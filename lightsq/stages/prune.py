@@ -8,7 +8,7 @@ nothing upstream.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..geometry.prune import MAIN, PruneConfig, prune_history
 from ..pipeline import Stage
@@ -19,7 +19,8 @@ from . import keys
 class ResidualPrune(Stage):
     """Classify fill primitives as main / connector / offcut and drop the small ones.
 
-    Block and regrow primitives are main. Thresholds are in voxels, shares in [0, 1].
+    Block and regrow primitives are main. ``thresholds``: radii in voxels, shares in
+    [0, 1] (config.yaml's shared ``prune``).
     ``discard=False`` classifies without dropping anything (the "w/o pruning" row).
     Surviving primitives are renumbered ``0..N-1`` in their original order.
 
@@ -31,21 +32,14 @@ class ResidualPrune(Stage):
 
     inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 3
+    version = 4  # 4: the thresholds as one PruneConfig parameter (the same results)
 
-    p_main: float = 0.5
-    p_connector: float = 0.5
-    p_offcut: float = 0.5
-    t_main: float = 1.0
-    t_connector: float = 1.5
-    t_offcut: float = 2.5
+    thresholds: PruneConfig = field(default_factory=PruneConfig)
     discard: bool = True
 
     def __call__(self, filled_primitives, fill_history, grid):
-        cfg = PruneConfig(self.p_main, self.p_connector, self.p_offcut,
-                          self.t_main, self.t_connector, self.t_offcut)
         fixed = {p.id for p in filled_primitives if p.stage in ("block", "regrow")}
-        categories, kept = prune_history(fill_history, fixed, grid.voxel, cfg,
+        categories, kept = prune_history(fill_history, fixed, grid.voxel, self.thresholds,
                                          forget_discarded=self.discard)
         out = []
         for p in filled_primitives:
@@ -56,4 +50,4 @@ class ResidualPrune(Stage):
             else:
                 cat = categories.get(p.id, p.category)
             out.append(dataclasses.replace(p, id=len(out), category=cat))
-        return {"primitives": tuple(out)}
+        return {keys.PRIMITIVES.name: tuple(out)}

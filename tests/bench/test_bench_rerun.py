@@ -5,7 +5,7 @@ import pytest
 from lightsq.bench import rerun
 
 FAST = ["stage.voxelize.resolution=64"]
-DROP = ["stage.prune.t_offcut=50", "stage.prune.t_connector=50", "stage.prune.t_main=50"]
+DROP = ["prune.t_offcut=50", "prune.t_connector=50", "prune.t_main=50"]
 
 
 def test_rerun_recomputes_prune_onwards_and_reports_its_share(procedural_meshes, tmp_path):

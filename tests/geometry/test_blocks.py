@@ -51,7 +51,7 @@ def _box_and_ring(grid):
 def test_a_part_one_superquadric_cannot_stand_for_gets_no_block():
     grid = Grid(64)
     labels, sdf = _box_and_ring(grid)
-    cfg = Block().fit_config()
+    cfg = Block().fit
     found, owners = block_fit(labels, sdf, grid, cfg, min_part_iou=0.25)
     assert owners == [0]
     cov = sq.inside(grid.centers(), *found[0])

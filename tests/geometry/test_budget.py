@@ -79,6 +79,6 @@ def test_stage_passes_through_without_a_budget_and_renumbers_with_one(table_piec
     sdf, pieces = table_pieces
     prims = tuple(Primitive.make(i, *p, stage="block") for i, p in enumerate(pieces))
     assert GreedyBudget()(prims, sdf, GRID)["primitives"] == prims
-    out = GreedyBudget(max_primitives=2, n_iter=4)(prims, sdf, GRID)["primitives"]
+    out = GreedyBudget(max_primitives=2, fit=FitConfig(n_iter=4))(prims, sdf, GRID)["primitives"]
     assert [p.id for p in out] == list(range(len(out))) and len(out) <= 2
     assert {p.stage for p in out} == {"block"}

@@ -6,7 +6,7 @@ from lightsq.geometry.carve import carve_into
 from lightsq.geometry.fill import FillConfig, UpdateLog, carving_fill
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.prune import PruneConfig, prune_history, sphere_updates
-from lightsq.stages.history import FillHistory
+from lightsq.geometry.history import FillHistory
 
 
 def _field(grid, prims):

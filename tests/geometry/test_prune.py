@@ -1,7 +1,7 @@
 import numpy as np
 
 from lightsq.geometry.prune import CONNECTOR, MAIN, OFFCUT, PruneConfig, classify, prune_history
-from lightsq.stages.history import FillHistory
+from lightsq.geometry.history import FillHistory
 
 CFG = PruneConfig()
 V = 0.02

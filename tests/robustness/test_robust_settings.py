@@ -18,8 +18,9 @@ def test_bad_resolution_is_refused_before_anything_is_written(tmp_path, box, val
 
 
 @pytest.mark.parametrize("override, words", [
-    ("fit.w=-1", ["fit.w", "stage.block.w", "at least 0"]),
+    ("fit.w=-1", ["fit.w", "stage.block.fit.w", "at least 0"]),
     ("fit.n_iter=abc", ["fit.n_iter", "integer"]),
+    ("prune.t_main=-1", ["prune.t_main", "stage.fill.prune.t_main", "at least 0"]),
     ("stage.fill.min_precision=nan", ["stage.fill.min_precision", "finite"]),
     ("stage.block.settle_ties=3", ["stage.block.settle_ties", "true or false"]),
     ("seed=-1", ["seed", "at least 0"]),

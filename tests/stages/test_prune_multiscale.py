@@ -27,8 +27,8 @@ def _job(path, cache, *extra):
 def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path):
     path = shape_file("snowman")
     kept = _job(path, tmp_path, "stage/prune=none")
-    pruned = _job(path, tmp_path, "stage.prune.t_offcut=50", "stage.prune.t_connector=50",
-                  "stage.prune.t_main=50")
+    pruned = _job(path, tmp_path, "prune.t_offcut=50", "prune.t_connector=50",
+                  "prune.t_main=50")
     every = kept.abstraction.primitives
     structural = [p for p in every if p.stage in ("block", "regrow")]
     assert len(every) > len(structural)  # the fill added some
@@ -43,12 +43,12 @@ def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path
 def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_file, tmp_path):
     path = shape_file("snowman")
     base = _job(path, tmp_path)
-    nudged = _job(path, tmp_path, "stage.prune.t_offcut=2.500001")
+    nudged = _job(path, tmp_path, "prune.t_offcut=2.500001")
     ran = set(nudged.metrics["seconds"]) - set(nudged.metrics["cache_hits"])
     assert ran == {"prune"}                        # multiscale, export, evaluate: cached
     assert nudged.metrics["N"] == base.metrics["N"] and nudged.metrics["iou"] == base.metrics["iou"]
-    moved = _job(path, tmp_path, "stage.prune.t_offcut=50", "stage.prune.t_connector=50",
-                 "stage.prune.t_main=50")
+    moved = _job(path, tmp_path, "prune.t_offcut=50", "prune.t_connector=50",
+                 "prune.t_main=50")
     assert {"prune", "refine_joint", "multiscale", "export", "evaluate"} <= (
         set(moved.metrics["seconds"]) - set(moved.metrics["cache_hits"]))
     assert moved.metrics["N"] < base.metrics["N"]

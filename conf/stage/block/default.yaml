@@ -3,12 +3,5 @@ _target_: lightsq.stages.blocks.Block
 min_voxels: 20  # a part whose fit covers fewer interior voxels gets no primitive
 min_part_iou: 0.0  # nor does a part its fit matches worse than this (voxel IoU; 0: off)
 settle_ties: true  # turn axes with tied moments (a square section) to the part's sides
-# Fit settings: the shared `fit` block of config.yaml.
-w: ${fit.w}
-C: ${fit.C}
-normalized_pdf: ${fit.normalized_pdf}
-n_iter: ${fit.n_iter}
-lm_steps: ${fit.lm_steps}
-tau_start: ${fit.tau_start}
-tau_end: ${fit.tau_end}
-band: ${fit.band}
+# Fit settings: config.yaml's shared `fit` (fit.w=... changes them everywhere).
+fit: ${fit}

@@ -3,14 +3,7 @@
 # costs the least voxel IoU, until the budget is met.
 _target_: lightsq.stages.budget.GreedyBudget
 max_primitives: ${max_primitives}
-# Fit settings of the merged primitives: the shared `fit` block of config.yaml.
-w: ${fit.w}
-C: ${fit.C}
-normalized_pdf: ${fit.normalized_pdf}
-n_iter: ${fit.n_iter}
-lm_steps: ${fit.lm_steps}
-tau_start: ${fit.tau_start}
-tau_end: ${fit.tau_end}
-band: ${fit.band}
+# Fit settings of the merged primitives: config.yaml's shared `fit`.
+fit: ${fit}
 reach: 2.0     # merge only primitives this close (voxels)
 max_fits: 4    # new merge fits per step (the likeliest cheap merges first)

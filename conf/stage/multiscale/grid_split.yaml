@@ -17,15 +17,9 @@ min_component_voxels: 8   # in main-grid voxels (x voxel_factor^3 on the finer g
 min_radius: 0.5           # main-grid voxels
 min_new_voxels: 4         # main-grid voxels
 max_failures: 10          # the region's fill stops after this many rejected fits in a row
-# The finer grid resolves a generated surface's roughness; with the shared w = 0.02 the
-# fit retreats inside it and covers less than the coarse primitive it replaces, so the
-# refinement weighs interior misses more (Eq. 5's prior w).
-w: 0.1
-# Other fit settings: the shared `fit` block of config.yaml.
-C: ${fit.C}
-normalized_pdf: ${fit.normalized_pdf}
-n_iter: ${fit.n_iter}
-lm_steps: ${fit.lm_steps}
-tau_start: ${fit.tau_start}
-tau_end: ${fit.tau_end}
-band: ${fit.band}
+# Fit settings: config.yaml's shared `fit`, but for its coverage prior: the finer grid
+# resolves a generated surface's roughness; with the shared w = 0.02 the fit retreats
+# inside it and covers less than the coarse primitive it replaces, so the refinement
+# weighs interior misses more (Eq. 5's prior w).
+fit: ${fit}
+w: 0.1             # replaces fit.w in the region's fits
