@@ -27,7 +27,7 @@ log = logging.getLogger("lightsq")
 def _turned(mesh: Mesh, R: np.ndarray) -> dict:
     R = np.asarray(R, dtype=np.float64)
     turned = mesh if np.array_equal(R, np.eye(3)) else Mesh(mesh.vertices @ R, mesh.faces)
-    return {"canonical_mesh": turned, "orientation": R}
+    return {keys.CANONICAL_MESH.name: turned, keys.ORIENTATION.name: R}
 
 
 class _Canonicalize(Stage):
@@ -93,5 +93,6 @@ class Orient(Stage):
         R = np.asarray(orientation, dtype=np.float64)
         center = R @ np.asarray(canonical_frame.center, dtype=np.float64)
         rotation = R @ canonical_frame.R
-        return {"frame": Frame(center=tuple(float(c) for c in center), scale=float(canonical_frame.scale),
-                               rotation=tuple(tuple(float(v) for v in row) for row in rotation))}
+        frame = Frame(center=tuple(float(c) for c in center), scale=float(canonical_frame.scale),
+                      rotation=tuple(tuple(float(v) for v in row) for row in rotation))
+        return {keys.FRAME.name: frame}

@@ -35,7 +35,7 @@ class Reference(Stage):
     seed: int = 0
 
     def __call__(self, mesh):
-        return {"reference": reference_samples(mesh, seed=self.seed)}
+        return {keys.REFERENCE.name: reference_samples(mesh, seed=self.seed)}
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ class Evaluate(Stage):
         return out
 
     def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives):
-        return {"metrics": self._score(reference, sdf, grid, frame, primitives,
+        return {keys.METRICS.name: self._score(reference, sdf, grid, frame, primitives,
                                        unbudgeted_primitives)}
 
 
@@ -85,7 +85,7 @@ class FillEvaluate(Evaluate):
     def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives,
                  filled_primitives, fill_history):
         pruned = ("pruned", coverage_counts(filled_primitives, grid) > 0)
-        return {"metrics": self._score(reference, sdf, grid, frame, primitives,
+        return {keys.METRICS.name: self._score(reference, sdf, grid, frame, primitives,
                                        unbudgeted_primitives, causes=[pruned],
                                        unfilled=np.asarray(fill_history.unfilled),
                                        reasons=REASONS, clearance=self.clearance)}

@@ -36,7 +36,7 @@ class Export(Stage):
             parts = gltf_parts_glb(source.path, abstraction)
         else:
             parts = parts_glb(mesh.vertices, mesh.faces, abstraction)
-        return {"files": {
+        return {keys.FILES.name: {
             "primitives.json": dumps_primitives(abstraction).encode("utf-8"),
             "primitives.glb": primitives_glb(abstraction, n_lat=self.n_lat, n_lon=self.n_lon),
             "parts.glb": parts,

@@ -40,7 +40,7 @@ class JointRefine(Stage):
             refined = refine_joint(states, np.asarray(sdf), grid, cfg, np.asarray(merged_parts),
                                    [p.stage in ("block", "regrow") for p in primitives])
         out = tuple(dataclasses.replace(p, **_fields(s)) for p, s in zip(primitives, refined))
-        return {"primitives": out}
+        return {keys.PRIMITIVES.name: out}
 
 
 def _fields(state: SQState) -> dict:

@@ -41,7 +41,7 @@ class SaliencyPlanes(Stage):
                                  min_spacing=self.min_spacing, per_axis=self.per_axis,
                                  normalize=self.normalize, sign=self.sign,
                                  refine_steps=self.refine_steps)
-        return {"planes": tuple(planes)}
+        return {keys.PLANES.name: tuple(planes)}
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,8 @@ class UniformPlanes(Stage):
     n_per_axis: int = 6
 
     def __call__(self, sdf, grid):
-        return {"planes": tuple(uniform_planes(np.asarray(sdf), grid, n_per_axis=self.n_per_axis))}
+        planes = uniform_planes(np.asarray(sdf), grid, n_per_axis=self.n_per_axis)
+        return {keys.PLANES.name: tuple(planes)}
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class MCTSSplit(Stage):
                               max_depth=self.max_depth, iterations=self.iterations,
                               min_part_voxels=self.min_part_voxels, max_parts=self.max_parts,
                               seed=self.seed, surface=surface)
-        return {"parts": labels}
+        return {keys.PARTS.name: labels}
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ class CoACDSplit(Stage):
                                 preprocess_mode=self.preprocess_mode, resolution=self.resolution,
                                 mcts_iterations=self.mcts_iterations, seed=self.seed)
         hulls = [np.asarray(v) for v, _ in parts]
-        return {"parts": label_by_hulls(np.asarray(sdf) < 0, grid, hulls)}
+        return {keys.PARTS.name: label_by_hulls(np.asarray(sdf) < 0, grid, hulls)}
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,7 @@ class NoSplit(Stage):
     version = 1
 
     def __call__(self, sdf, grid, planes):
-        return {"parts": single_part(np.asarray(sdf) < 0)}
+        return {keys.PARTS.name: single_part(np.asarray(sdf) < 0)}
 
 
 def _graph_arrays(labels, graph) -> PartGraph:
@@ -163,7 +164,7 @@ class AdaptiveMerge(Stage):
         labels, graph = adaptive_merge(np.asarray(parts), np.asarray(sdf), grid, beta=self.beta,
                                        gamma=self.gamma, threshold=self.threshold,
                                        h_max=self.h_max, radius=self.radius, sigma=self.sigma)
-        return {"merged_parts": labels, "part_graph": _graph_arrays(labels, graph)}
+        return {keys.MERGED_PARTS.name: labels, keys.PART_GRAPH.name: _graph_arrays(labels, graph)}
 
 
 @dataclass(frozen=True)
@@ -176,4 +177,4 @@ class NoMerge(Stage):
 
     def __call__(self, parts, sdf, grid):
         labels, graph = no_merge(np.asarray(parts))
-        return {"merged_parts": labels, "part_graph": _graph_arrays(labels, graph)}
+        return {keys.MERGED_PARTS.name: labels, keys.PART_GRAPH.name: _graph_arrays(labels, graph)}

@@ -48,7 +48,8 @@ class Voxelize(Stage):
         else:
             log.info("voxelize: inside/outside by %s", _SIGN_NAMES[used])
         frame = Frame(tuple(float(c) for c in center), float(scale))
-        return {"frame": frame, "grid": grid, "sdf": sdf, "tsdf": truncate(sdf, grid.voxel)}
+        return {keys.FRAME.name: frame, keys.GRID.name: grid, keys.SDF.name: sdf,
+                keys.TSDF.name: truncate(sdf, grid.voxel)}
 
 
 _SIGN_NAMES = {"winding": "generalized winding number", "rays": "ray-parity vote"}
