@@ -31,12 +31,12 @@ def peak_rss_mb() -> float:
     its ``ru_maxrss`` would include the worker that started it, see
     :mod:`lightsq.bench.job`), or that of a helper it forked and reaped (the mesh reader),
     if larger."""
-    from lightsq.bench.job import _maxrss_mb, vm_hwm_mb
+    from lightsq.bench.job import maxrss_mb, vm_hwm_mb
 
     own = vm_hwm_mb()
     if own is None:
-        own = _maxrss_mb(resource.getrusage(resource.RUSAGE_SELF))
-    return round(max(own, _maxrss_mb(resource.getrusage(resource.RUSAGE_CHILDREN))), 1)
+        own = maxrss_mb(resource.getrusage(resource.RUSAGE_SELF))
+    return round(max(own, maxrss_mb(resource.getrusage(resource.RUSAGE_CHILDREN))), 1)
 
 
 def _write(path: Path, outcome: dict) -> None:

@@ -66,8 +66,9 @@ def vm_hwm_mb(pid="self") -> float | None:
     return None
 
 
-def _maxrss_mb(usage) -> float:
-    # KiB on Linux, bytes on macOS.
+def maxrss_mb(usage) -> float:
+    """Peak resident memory of a ``resource.getrusage`` record, MB (KiB on Linux, bytes
+    on macOS)."""
     return usage.ru_maxrss / (1024.0 * 1024.0 if sys.platform == "darwin" else 1024.0)
 
 
@@ -105,7 +106,7 @@ def run_measured(args, log_path: Path, env=None, timeout_s: float | None = None)
         raise
     proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here, not by Popen
     return Measured(proc.returncode, time.perf_counter() - t0,
-                    _maxrss_mb(usage) if peak is None else peak, timed_out)
+                    maxrss_mb(usage) if peak is None else peak, timed_out)
 
 
 def _absolute(path, base: Path) -> str:

@@ -65,7 +65,7 @@ class GLTFError(ValueError):
 # --------------------------------------------------------------------------- writer
 
 
-def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Area-weighted vertex normals ``(v, 3)``; well defined at the poles too."""
     fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
     # Corner by corner, face by face: the order np.add.at over the three columns sums in.
@@ -84,7 +84,8 @@ def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return vn / length[:, None]
 
 
-def _colour(i: int) -> list[float]:
+def primitive_colour(i: int) -> list[float]:
+    """Linear RGBA of primitive ``i``: golden-ratio hues, the same in every output."""
     r, g, b = colorsys.hsv_to_rgb((0.11 + i * _GOLDEN) % 1.0, 0.65, 0.95)
     return [round(r, 6), round(g, 6), round(b, 6), 1.0]
 
@@ -117,7 +118,7 @@ def primitives_glb(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) -
     for i, prim in enumerate(abstraction.primitives):
         v, f = superquadric.tessellate(*prim.params(), n_lat=n_lat, n_lon=n_lon)
         v = frame.to_world(v)
-        n = _vertex_normals(v, f)
+        n = vertex_normals(v, f)
         pos32 = v.astype(np.float32)
         acc = len(accessors)
         accessors.append({
@@ -130,7 +131,7 @@ def primitives_glb(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) -
         accessors.append({"bufferView": add_view(f.astype(np.uint32).tobytes(), _ELEMENT_ARRAY_BUFFER),
                           "componentType": _UINT, "count": int(f.size), "type": "SCALAR"})
         materials.append({"name": f"sq_{prim.id}", "doubleSided": False, "pbrMetallicRoughness": {
-            "baseColorFactor": _colour(i), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
+            "baseColorFactor": primitive_colour(i), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
         meshes.append({"name": f"sq_{prim.id}", "primitives": [{
             "attributes": {"POSITION": acc, "NORMAL": acc + 1}, "indices": acc + 2,
             "material": i, "mode": 4}]})
@@ -181,7 +182,7 @@ def parse_glb(data: bytes) -> tuple[dict, bytes | None]:
     length, kind = struct.unpack_from("<II", data, 12)
     if kind != _CHUNK_JSON or 20 + length > len(data):
         raise GLTFError("GLB has no valid JSON chunk")
-    doc = _json(data[20:20 + length])
+    doc = parse_gltf_json(data[20:20 + length])
     off = 20 + length + (-length % 4)
     binary = None
     if off + 8 <= len(data):
@@ -191,7 +192,8 @@ def parse_glb(data: bytes) -> tuple[dict, bytes | None]:
     return doc, binary
 
 
-def _json(raw: bytes) -> dict:
+def parse_gltf_json(raw: bytes) -> dict:
+    """A .gltf file's JSON document, checked to be one (:class:`GLTFError` otherwise)."""
     try:
         doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -217,7 +219,10 @@ def _node_matrix(node: dict) -> np.ndarray:
     return m
 
 
-class _Buffers:
+class Buffers:
+    """A glTF document's buffers (the GLB's binary chunk, data URIs, files beside it),
+    each read once, and its accessors decoded from them."""
+
     def __init__(self, doc: dict, binary: bytes | None, base: Path):
         self.doc, self.binary, self.base, self.cache = doc, binary, base, {}
 
@@ -311,7 +316,7 @@ def scene_instances(doc: dict, document_order: bool = True):
         yield node, m
 
 
-def _triangles(indices: np.ndarray, mode: int) -> np.ndarray:
+def triangles_of(indices: np.ndarray, mode: int) -> np.ndarray:
     """Faces ``(m, 3)`` from TRIANGLES (4), TRIANGLE_STRIP (5) or TRIANGLE_FAN (6) indices."""
     if mode == 4:
         return indices[: len(indices) // 3 * 3].reshape(-1, 3)
@@ -346,16 +351,16 @@ def read_gltf_triangles(path) -> tuple[np.ndarray, np.ndarray, list[str]]:
     if data[:4] == b"glTF":
         doc, binary = parse_glb(data)
     else:
-        doc, binary = _json(data), None
+        doc, binary = parse_gltf_json(data), None
     try:
-        return _collect(doc, _Buffers(doc, binary, path.parent))
+        return _collect(doc, Buffers(doc, binary, path.parent))
     except GLTFError:
         raise
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, struct.error) as err:
         raise GLTFError(f"malformed glTF ({err.__class__.__name__}: {err})") from None
 
 
-def _collect(doc: dict, bufs: _Buffers) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _collect(doc: dict, bufs: Buffers) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Walk the default scene and gather its triangles in scene coordinates."""
     # Geometry extensions (Draco, meshopt, quantization) change how buffers decode.
     required = set(doc.get("extensionsRequired", [])) - {"KHR_materials_unlit", "KHR_texture_transform"}
@@ -379,7 +384,7 @@ def _collect(doc: dict, bufs: _Buffers) -> tuple[np.ndarray, np.ndarray, list[st
                    if "indices" in prim else np.arange(len(pos), dtype=np.int64))
             if idx.size and (idx.min() < 0 or idx.max() >= len(pos)):
                 raise GLTFError("triangle index out of range")
-            tri = _triangles(idx, mode)
+            tri = triangles_of(idx, mode)
             if np.linalg.det(m[:3, :3]) < 0:  # a mirroring transform flips the winding
                 tri = tri[:, ::-1]
             verts.append(pos @ m[:3, :3].T + m[:3, 3])

@@ -43,8 +43,8 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from lightsq.geometry import superquadric
-from lightsq.io.gltf import (GLTFError, _Buffers, _colour, _json, _triangles, _vertex_normals, parse_glb,
-                             resolve_uri, scene_instances)
+from lightsq.io.gltf import (Buffers, GLTFError, parse_glb, parse_gltf_json, primitive_colour,
+                             resolve_uri, scene_instances, triangles_of, vertex_normals)
 from lightsq.primitives import Abstraction
 
 #: Attributes that only make sense with a skeleton, which the parts do not carry.
@@ -256,7 +256,7 @@ def parts_glb(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstraction,
     centroids, area = _centroids_areas(vertices, faces)
     owner, phi = _owners(centroids, abstraction)
     errors = fit_errors(owner, phi, area, len(abstraction.primitives))
-    normals = _vertex_normals(vertices, faces).astype(np.float32)
+    normals = vertex_normals(vertices, faces).astype(np.float32)
     b, nodes, meshes, materials = _Builder(), [], [], []
     for k in range(len(abstraction.primitives)):
         mine = faces[owner == k]
@@ -268,7 +268,7 @@ def parts_glb(vertices: np.ndarray, faces: np.ndarray, abstraction: Abstraction,
         idx = b.indices(local.reshape(-1, 3))
         name = f"sq_{abstraction.primitives[k].id}"
         materials.append({"name": name, "pbrMetallicRoughness": {
-            "baseColorFactor": _colour(k), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
+            "baseColorFactor": primitive_colour(k), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
         meshes.append({"name": name, "primitives": [{
             "attributes": {"POSITION": pos, "NORMAL": nrm}, "indices": idx,
             "material": len(materials) - 1, "mode": 4}]})
@@ -298,7 +298,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
-def _world_attributes(prim: dict, m: np.ndarray, bufs: _Buffers, doc: dict) -> dict[str, tuple[np.ndarray, bool]]:
+def _world_attributes(prim: dict, m: np.ndarray, bufs: Buffers, doc: dict) -> dict[str, tuple[np.ndarray, bool]]:
     """Vertex attributes of one primitive, positions/normals/tangents in world space."""
     lin = m[:3, :3]
     flip = np.sign(np.linalg.det(lin)) or 1.0
@@ -323,7 +323,7 @@ def _world_attributes(prim: dict, m: np.ndarray, bufs: _Buffers, doc: dict) -> d
     return out
 
 
-def _image_bytes(image: dict, doc: dict, bufs: _Buffers, base: Path) -> tuple[bytes, str]:
+def _image_bytes(image: dict, doc: dict, bufs: Buffers, base: Path) -> tuple[bytes, str]:
     if "bufferView" in image:
         view = doc["bufferViews"][image["bufferView"]]
         raw = bufs.buffer(view["buffer"])
@@ -359,8 +359,8 @@ def gltf_parts_glb(path, abstraction: Abstraction) -> bytes:
     """
     path = Path(path)
     data = path.read_bytes()
-    doc, binary = parse_glb(data) if data[:4] == b"glTF" else (_json(data), None)
-    bufs = _Buffers(doc, binary, path.parent)
+    doc, binary = parse_glb(data) if data[:4] == b"glTF" else (parse_gltf_json(data), None)
+    bufs = Buffers(doc, binary, path.parent)
     try:
         return _split(doc, bufs, path, abstraction)
     except GLTFError:
@@ -369,7 +369,7 @@ def gltf_parts_glb(path, abstraction: Abstraction) -> bytes:
         raise GLTFError(f"malformed glTF ({err.__class__.__name__}: {err})") from None
 
 
-def _split(doc: dict, bufs: _Buffers, path: Path, abstraction: Abstraction) -> bytes:
+def _split(doc: dict, bufs: Buffers, path: Path, abstraction: Abstraction) -> bytes:
     pieces = []  # (attributes, triangles, material) per input primitive instance
     for m, prim in _instances(doc):
         attrs = _world_attributes(prim, m, bufs, doc)
@@ -377,7 +377,7 @@ def _split(doc: dict, bufs: _Buffers, path: Path, abstraction: Abstraction) -> b
         idx = bufs.accessor(prim["indices"]).ravel().astype(np.int64) if "indices" in prim else np.arange(n)
         if idx.size and (idx.min() < 0 or idx.max() >= n):
             raise GLTFError("triangle index out of range")
-        tri = _triangles(idx, prim.get("mode", 4))
+        tri = triangles_of(idx, prim.get("mode", 4))
         if np.linalg.det(m[:3, :3]) < 0:  # a mirroring transform flips the winding
             tri = tri[:, ::-1]
         pieces.append((attrs, tri, prim.get("material")))

@@ -1,15 +1,15 @@
 """Ray-cast preview panels: Open3D's CPU ``RaycastingScene``, no GPU or Vulkan needed.
 
-The fallback (and the benchmark's default) of :mod:`lightsq.io.render`: the same camera,
-the same colours, one ray per pixel; shading from normals interpolated at the hit's
-barycentric coordinates, a key light and a head light.
+The fallback (and the benchmark's default) of :mod:`lightsq.io.render`: the same camera
+and colours (:mod:`lightsq.io.scene`), one ray per pixel; shading from normals
+interpolated at the hit's barycentric coordinates, a key light and a head light.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from lightsq.io.render import _INPUT_GREY, FOV_DEG, PANEL, UP, _camera, _primitive_meshes
+from lightsq.io.scene import FOV_DEG, INPUT_GREY, PANEL, UP, camera, primitive_meshes
 from lightsq.primitives import Abstraction
 
 
@@ -30,11 +30,11 @@ def raycast_panels(mesh, abstraction: Abstraction, size: int = PANEL) -> tuple[n
     import open3d as o3d
 
     bounds = np.stack([mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)])
-    eye, centre = _camera(bounds)
+    eye, centre = camera(bounds)
     rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
         fov_deg=FOV_DEG, center=centre.tolist(), eye=eye.tolist(), up=UP.tolist(),
         width_px=int(size), height_px=int(size))
-    parts = [[(mesh.vertices, mesh.faces, (*_INPUT_GREY, 1.0))], _primitive_meshes(abstraction)]
+    parts = [[(mesh.vertices, mesh.faces, (*INPUT_GREY, 1.0))], primitive_meshes(abstraction)]
     return tuple(_raycast(rays, geometries, int(size)) for geometries in parts)
 
 

@@ -45,19 +45,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lightsq.io.gltf import _colour as glb_colour  # same hues as primitives.glb
+from lightsq.io.scene import FOV_DEG, INPUT_GREY, PANEL, UP, camera, primitive_meshes
 from lightsq.primitives import Abstraction
 
 log = logging.getLogger("lightsq")
 
-#: Side of one square panel, pixels.
-PANEL = 320
-#: Camera direction (towards the eye) for the 3/4 view, in the input's coordinates with
-#: +y up (the glTF convention most generators follow).
-VIEW_DIR = np.array([0.9, 0.55, 1.5])
-UP = np.array([0.0, 1.0, 0.0])
-FOV_DEG = 30.0
-_INPUT_GREY = (0.45, 0.45, 0.48)
 _BACKGROUND = (1.0, 1.0, 1.0, 1.0)
 #: Per attempt. A preview takes 1-10 s; Filament on software Vulkan now and then never
 #: finishes a frame, and a second attempt then succeeds.
@@ -65,22 +57,6 @@ _RENDER_TIMEOUT_S = 45.0
 _RENDER_ATTEMPTS = 2
 #: ``renderer="auto"`` gives the offscreen renderer one try of this long.
 _AUTO_TIMEOUT_S = 10.0
-
-
-def _primitive_meshes(abstraction: Abstraction) -> list[tuple[np.ndarray, np.ndarray, list[float]]]:
-    """Each primitive's tessellation in the input's coordinates, with its GLB colour.
-
-    Returns
-    -------
-    list of (vertices (v, 3) float64, faces (f, 3) int64, rgba)
-    """
-    from lightsq.geometry import superquadric
-
-    out = []
-    for i, prim in enumerate(abstraction.primitives):
-        v, f = superquadric.tessellate(*prim.params())
-        out.append((abstraction.frame.to_world(v), np.asarray(f, dtype=np.int64), list(glb_colour(i))))
-    return out
 
 
 def _o3d_mesh(vertices, faces):
@@ -116,14 +92,6 @@ def _material(rgba):
     return material
 
 
-def _camera(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eye and centre that frame the bounding box ``(2, 3)`` in a panel."""
-    centre = bounds.mean(axis=0)
-    radius = max(float(np.linalg.norm(bounds[1] - bounds[0])) / 2.0, 1e-9)
-    distance = 0.9 * radius / np.sin(np.radians(FOV_DEG / 2.0))
-    return centre + distance * VIEW_DIR / np.linalg.norm(VIEW_DIR), centre
-
-
 def render_panels(mesh, abstraction: Abstraction, size: int = PANEL) -> tuple[np.ndarray, np.ndarray]:
     """Render the input and the primitives from one camera, in this process.
 
@@ -153,10 +121,10 @@ def render_panels(mesh, abstraction: Abstraction, size: int = PANEL) -> tuple[np
     # Filament's tone mapping greys the white background and washes out the hues.
     scene.view.set_post_processing(False)
     bounds = np.stack([mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)])
-    eye, centre = _camera(bounds)
-    scene.add_geometry("input", _o3d_mesh(mesh.vertices, mesh.faces), _material((*_INPUT_GREY, 1.0)))
+    eye, centre = camera(bounds)
+    scene.add_geometry("input", _o3d_mesh(mesh.vertices, mesh.faces), _material((*INPUT_GREY, 1.0)))
     names = []
-    for i, (v, f, rgba) in enumerate(_primitive_meshes(abstraction)):
+    for i, (v, f, rgba) in enumerate(primitive_meshes(abstraction)):
         names.append(f"sq_{i}")
         scene.add_geometry(names[-1], _o3d_mesh(v, f), _material(rgba))
     renderer.setup_camera(FOV_DEG, centre, eye, UP)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from lightsq.geometry import superquadric
-from lightsq.io.gltf import _colour
+from lightsq.io.gltf import primitive_colour
 from lightsq.primitives import Abstraction
 
 #: The attribute namespace of every custom attribute written here.
@@ -78,7 +78,7 @@ def primitives_usda(abstraction: Abstraction, n_lat: int = 24, n_lon: int = 48) 
                 f"        custom double {ns}:volume = {_num(volume)}",
                 '        uniform token orientation = "rightHanded"',   # counter-clockwise from outside
                 f"        point3f[] points = [{_points(v)}]",
-                f"        color3f[] primvars:displayColor = [{_tuple(_colour(i)[:3])}]",
+                f"        color3f[] primvars:displayColor = [{_tuple(primitive_colour(i)[:3])}]",
                 '        uniform token subdivisionScheme = "none"',
                 "    }"]
     out += ["}", ""]
