@@ -17,7 +17,7 @@ test: $(STAMP)
 	$(VENV)/bin/python -m pytest $(ARGS)
 
 bench: $(STAMP)
-	$(VENV)/bin/python -m lightsq.bench.devset $(ARGS)
+	$(VENV)/bin/python -m experiments.devset $(ARGS)
 
 clean:
 	rm -rf outputs

@@ -16,7 +16,7 @@ from .overrides import expand_switches, literal
 def load_config(pipeline: str = "carve", overrides=(), **kw):
     """Compose the packaged ``config.yaml`` with ``pipeline`` and Hydra-style overrides.
 
-    Keyword overrides may spell dots as ``__``: ``stage__fill__w=0.1``; ``physics=True``
+    Keyword overrides may spell dots as ``__``: ``fit__w=0.1``; ``physics=True``
     is short for ``physics__enabled=True``.
     """
     items = [f"pipeline={pipeline}", *overrides]
@@ -37,7 +37,7 @@ def abstract(path_or_mesh, pipeline: str = "carve", run_dir=None, overrides=(), 
         Where to write ``primitives.json``, ``primitives.glb`` and ``metrics.json``: a new
         or empty folder (an existing non-empty one is refused, as on the command line).
     overrides, **kw
-        Hydra overrides, e.g. ``overrides=["stage.fill.w=0.1"]`` or ``stage__fill__w=0.1``.
+        Hydra overrides, e.g. ``overrides=["fit.w=0.1"]`` or ``fit__w=0.1``.
 
     Returns
     -------

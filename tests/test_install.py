@@ -75,6 +75,7 @@ def test_wheel_holds_every_module_config_and_data_file(wheel):
              if p.is_file() and "__pycache__" not in p.parts}
     assert want - names == set()
     assert "lightsq/conf/pipeline/carve.yaml" in names and "lightsq/data/sample_figure.ply" in names
+    assert not [n for n in names if n.startswith("experiments/")]  # the lab stays in the repo
 
 
 def test_wheel_metadata_is_ready_for_a_package_index(wheel):

@@ -118,10 +118,18 @@ def render(rows: Sequence[dict], pipelines: Sequence[str], wall_s: float | None 
             n = len({r["mesh"] for r in mine})
             out += ["", f"## {s}/ ({n} meshes)", "", *table(mine, pipelines)]
     if failed:
-        out += ["", "## Failed jobs", "", "| mesh | pipeline | reason |", "|---|---|---|"]
-        out += [f"| {r['mesh']} | {r['pipeline']} | {_cell(r.get('reason'))} |" for r in failed]
+        out += ["", "## Failed jobs", "", *markdown_table(
+            ["mesh", "pipeline", "reason"],
+            [[r["mesh"], r["pipeline"], r.get("reason")] for r in failed])]
     return "\n".join(out) + "\n"
 
 
+def markdown_table(head: Sequence[str], rows: Sequence[Sequence]) -> list[str]:
+    """Markdown lines of a plain table: ``head``, then one line per row, every cell as
+    ``str`` gives it (``None``: empty) with ``|`` escaped and line breaks flattened."""
+    lines = ["| " + " | ".join(map(_cell, head)) + " |", "|" + "---|" * len(head)]
+    return lines + ["| " + " | ".join(map(_cell, row)) + " |" for row in rows]
+
+
 def _cell(text) -> str:
-    return str(text or "").replace("|", "\\|").replace("\n", " ")
+    return str("" if text is None else text).replace("|", "\\|").replace("\n", " ")

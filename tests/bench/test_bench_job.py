@@ -47,13 +47,3 @@ def test_a_job_that_cannot_start_is_a_failed_row(tmp_path):
     row = execute(cfg, run_dir, Path(tmp_path))
     assert row["status"] == "failed" and "missing.ply" in row["reason"]
     assert (run_dir / "row.json").is_file() and not (run_dir / "metrics.json").exists()
-
-
-def test_devset_wrapper_builds_a_lightsq_bench_command(tmp_path):
-    from lightsq.bench.devset import bench_args
-
-    args = bench_args([tmp_path / "a.glb", tmp_path / "it's.ply"], ["carve", "mps"], tmp_path / "o",
-                      None, 1, ["stage.voxelize.resolution=64"])
-    assert args[0] == f"data=['{tmp_path / 'a.glb'}','{tmp_path}/it\\'s.ply']"
-    assert args[1:] == ["pipelines=[carve,mps]", f"out={tmp_path / 'o'}", "hydra.launcher.n_jobs=1",
-                        "cache.enabled=false", "stage.voxelize.resolution=64"]

@@ -152,7 +152,7 @@ def test_auto_targets_rank_by_mean_surface_error_or_total_misfit():
 
 def test_multiscale_benchmark_refines_each_target_once_and_scores_as_the_pipeline(
         shape_file, tmp_path):
-    from lightsq.bench.multiscale import measure
+    from experiments.multiscale import measure
     path = shape_file("table")
     overrides = [f"cache.dir={tmp_path}", *FAST]
     r = measure(str(path), k=2, overrides=overrides)

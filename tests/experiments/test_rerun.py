@@ -1,15 +1,15 @@
-"""lightsq.bench.rerun: a full run, then a threshold rerun through the same cache."""
+"""experiments.rerun: a full run, then a threshold rerun through the same cache."""
 
 import pytest
 
-from lightsq.bench import rerun
+from experiments import rerun
 
 FAST = ["stage.voxelize.resolution=64"]
 DROP = ["prune.t_offcut=50", "prune.t_connector=50", "prune.t_main=50"]
 
 
-def test_rerun_recomputes_prune_onwards_and_reports_its_share(procedural_meshes, tmp_path):
-    path, cache = str(procedural_meshes / "snowman.ply"), tmp_path / "cache"
+def test_rerun_recomputes_prune_onwards_and_reports_its_share(snowman, tmp_path):
+    path, cache = str(snowman), tmp_path / "cache"
     row = rerun.measure(path, cache, DROP, FAST)
     full, again = row["full"], row["rerun"]
     assert full["cache_hits"] == []

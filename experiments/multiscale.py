@@ -1,6 +1,6 @@
 """Multiscale benchmark: refine the worst-fitting primitives of a run and measure.
 
-    python -m lightsq.bench.multiscale MESH [MESH ...] [--k 3] [--override KEY=VALUE ...]
+    python -m experiments.multiscale MESH [MESH ...] [--k 3] [--override KEY=VALUE ...]
 
 For each mesh: the ``lightsq`` pipeline without targets (served from the cache when it
 holds the run), then the multiscale stage's own refinement of its ``targets=auto``
@@ -17,11 +17,11 @@ import time
 
 from hydra.utils import instantiate
 
-from ..api import load_config
-from ..app import execute
-from ..metrics import score
-from ..stages import keys
-from ..stages.multiscale import replace_targets
+from lightsq.api import load_config
+from lightsq.app import execute
+from lightsq.metrics import score
+from lightsq.stages import keys
+from lightsq.stages.multiscale import replace_targets
 
 
 def measure(mesh_path: str, k: int, overrides=()) -> dict:

@@ -1,10 +1,10 @@
 """Rerun benchmark: what a threshold-only rerun costs against the full run.
 
-    python -m lightsq.bench.rerun MESH [MESH ...] [--change KEY=VALUE ...] [--cache DIR]
+    python -m experiments.rerun MESH [MESH ...] [--change KEY=VALUE ...] [--cache DIR]
                                   [--override KEY=VALUE ...]
 
 For each mesh: the full ``lightsq`` run, every stage computed into the stage cache, then
-the same config with the ``--change`` overrides (default ``stage.prune.t_main=2.0``,
+the same config with the ``--change`` overrides (default ``prune.t_main=2.0``,
 which changes the kept primitives of every development mesh), served from that cache.
 Reported per mesh: both jobs' ``wall_seconds`` (loading the mesh and every stage, as in
 ``metrics.json``) and the sum of their recorded stage times, the rerun as a share of the
@@ -25,8 +25,9 @@ import tempfile
 from contextlib import nullcontext
 from pathlib import Path
 
-from ..api import load_config
-from ..app import run_job
+from lightsq.api import load_config
+from lightsq.app import run_job
+from lightsq.bench.summary import markdown_table
 
 
 def measure(mesh_path: str, cache: Path, change=(), overrides=()) -> dict:
@@ -53,15 +54,16 @@ def shares(row: dict) -> tuple[float, float]:
 
 def report(rows: list[dict]) -> str:
     """A Markdown table of the rows, then the median and total shares."""
-    lines = ["| mesh | full s | rerun s | by wall | by stages | N | rerun computed |",
-             "|---|---|---|---|---|---|---|"]
     by_wall, by_stages = zip(*map(shares, rows))
+    cells = []
     for r, wall, stages in zip(rows, by_wall, by_stages):
         full, rerun = r["full"], r["rerun"]
         computed = [s for s in rerun["seconds"] if s not in rerun["cache_hits"]]
-        lines.append(f"| {Path(r['mesh']).name} | {full['wall_seconds']:.2f} | "
-                     f"{rerun['wall_seconds']:.2f} | {100 * wall:.1f} % | {100 * stages:.1f} % | "
-                     f"{full['N']} → {rerun['N']} | {', '.join(computed)} |")
+        cells.append([Path(r["mesh"]).name, f"{full['wall_seconds']:.2f}",
+                      f"{rerun['wall_seconds']:.2f}", f"{100 * wall:.1f} %",
+                      f"{100 * stages:.1f} %", f"{full['N']} → {rerun['N']}", ", ".join(computed)])
+    lines = markdown_table(["mesh", "full s", "rerun s", "by wall", "by stages", "N",
+                            "rerun computed"], cells)
     total = [sum(r[k]["wall_seconds"] for r in rows) for k in ("rerun", "full")]
     total_stages = [sum(sum(r[k]["seconds"].values()) for r in rows) for k in ("rerun", "full")]
     lines += ["", (f"median share: {100 * statistics.median(by_wall):.2f} % by wall, "
@@ -74,7 +76,7 @@ def report(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("meshes", nargs="+")
-    ap.add_argument("--change", nargs="+", default=["stage.prune.t_main=2.0"],
+    ap.add_argument("--change", nargs="+", default=["prune.t_main=2.0"],
                     help="the overrides the rerun adds (a threshold change)")
     ap.add_argument("--override", nargs="*", default=[], help="overrides of both jobs")
     ap.add_argument("--cache", type=Path, help="an empty folder for the stage cache")
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
             try:
                 row = measure(m, Path(cache), args.change, args.override)
             except ValueError as err:
-                ap.exit(1, f"lightsq.bench.rerun: {err}\n")
+                ap.exit(1, f"experiments.rerun: {err}\n")
             rows.append(row)
             wall, stages = shares(row)
             print(f"{m}: full {row['full']['wall_seconds']:.2f} s, rerun "

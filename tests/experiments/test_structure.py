@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from lightsq.bench.structure import pose_rotation, pose_summary, posed_parts, score_shape
+from experiments.structure import pose_rotation, pose_summary, posed_parts, score_shape
 
 #: Small meshes and grid keep the four jobs to a few seconds each.
 FAST = ["stage.voxelize.resolution=48"]

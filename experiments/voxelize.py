@@ -1,6 +1,6 @@
 """voxelize's cost against the face count, on spheres tessellated as finely as asked.
 
-    python -m lightsq.bench.voxelize [--faces 100000 1000000 5000000] [--resolution 100]
+    python -m experiments.voxelize [--faces 100000 1000000 5000000] [--resolution 100]
 
 Each face count is an Open3D UV sphere (radius 0.8, ``2 n (n - 1)`` triangles for ``n``
 rings) voxelized by the default stage settings, after one small warm-up run (the kernels
@@ -18,8 +18,8 @@ import time
 import numpy as np
 import open3d as o3d
 
-from ..io.mesh import Mesh
-from ..stages.voxelize import Voxelize
+from lightsq.io.mesh import Mesh
+from lightsq.stages.voxelize import Voxelize
 
 
 def sphere(faces: int) -> Mesh:

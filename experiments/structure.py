@@ -1,6 +1,6 @@
 """Structure benchmark: procedural shapes with known parts, lightsq against carve.
 
-    python -m lightsq.bench.structure [--pipelines lightsq carve] [--shapes table mug ...]
+    python -m experiments.structure [--pipelines lightsq carve] [--shapes table mug ...]
                                       [--poses upright turned tilted steep]
 
 Each shape (``lightsq.shapes``), turned by each pose of :data:`POSES` (upright alone by
@@ -18,11 +18,12 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial.transform import Rotation
 
-from ..api import load_config
-from ..app import run_job
-from ..geometry.grid import Grid
-from ..metrics.structure import structure_scores
-from ..shapes import SHAPES, turn, union_mesh
+from lightsq.api import load_config
+from lightsq.app import run_job
+from lightsq.bench.summary import markdown_table
+from lightsq.geometry.grid import Grid
+from lightsq.metrics.structure import structure_scores
+from lightsq.shapes import SHAPES, turn, union_mesh
 
 #: Fixed poses, as x, y, z Euler angles in degrees (extrinsic): the shapes are built
 #: upright (z up); ``turned`` spins them about z, ``tilted`` and ``steep`` tip them over.
@@ -89,18 +90,19 @@ def main(argv=None) -> int:
                     print(f"{r['shape']:<10} {pose:<8} {r['pipeline']:<8} N {r['N']:3d}  "
                           f"IoU {r['iou']:.3f}  pure {r['pure_share']:.2f}  "
                           f"parts covered {r['parts_covered']:.2f}", flush=True)
-    print("\n| shape | pose | " + " | ".join(f"{p} pure / covered / N" for p in args.pipelines) + " |")
-    print("|---|---|" + "---|" * len(args.pipelines))
+    cells = []
     for name in args.shapes:
         for pose in args.poses:
-            cells = [next(r for r in rows if (r["shape"], r["pose"], r["pipeline"]) == (name, pose, p))
-                     for p in args.pipelines]
-            print(f"| {name} | {pose} | " + " | ".join(
-                f"{c['pure_share']:.2f} / {c['parts_covered']:.2f} / {c['N']}" for c in cells) + " |")
-    print("\n| pipeline | pose | mean pure | mean covered | least covered | mean N |")
-    print("|---|---|---|---|---|---|")
-    for (p, pose), m in pose_summary(rows).items():
-        print(f"| {p} | {pose} | {m['pure']:.3f} | {m['covered']:.2f} | {m['least_covered']:.2f} | {m['N']:.1f} |")
+            mine = [next(r for r in rows if (r["shape"], r["pose"], r["pipeline"]) == (name, pose, p))
+                    for p in args.pipelines]
+            cells.append([name, pose, *(f"{c['pure_share']:.2f} / {c['parts_covered']:.2f} / {c['N']}"
+                                        for c in mine)])
+    print("\n" + "\n".join(markdown_table(
+        ["shape", "pose", *(f"{p} pure / covered / N" for p in args.pipelines)], cells)))
+    summary = [[p, pose, f"{m['pure']:.3f}", f"{m['covered']:.2f}", f"{m['least_covered']:.2f}",
+                f"{m['N']:.1f}"] for (p, pose), m in pose_summary(rows).items()]
+    print("\n" + "\n".join(markdown_table(
+        ["pipeline", "pose", "mean pure", "mean covered", "least covered", "mean N"], summary)))
     return 0
 
 
