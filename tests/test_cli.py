@@ -10,6 +10,9 @@ import pytest
 
 from lightsq.io import load_primitives
 
+# Its tests share module-scoped runs: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("cli")
+
 REPO = Path(__file__).resolve().parents[1]
 LIGHTSQ = Path(sys.executable).with_name("lightsq")
 FAST = ["stage.voxelize.resolution=48"]

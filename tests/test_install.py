@@ -19,6 +19,9 @@ from pathlib import Path
 
 import pytest
 
+# Its tests share module-scoped runs: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("install")
+
 REPO = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "LICENSE", "conf", "lightsq")
 USER_PIPELINE = """# @package _global_

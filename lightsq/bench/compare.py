@@ -24,7 +24,21 @@ from pathlib import Path
 from ..overrides import quote
 
 _JOB = """
-import json, sys
+import importlib.abc, importlib.util, json, os, sys
+from pathlib import Path
+
+class _TreeConfigs(importlib.abc.MetaPathFinder):
+    # The tree's own conf/ as lightsq.conf: an editable install maps the package to the
+    # checkout it was installed from, whatever tree the code is imported from.
+    def find_spec(self, name, path=None, target=None):
+        conf = Path(os.environ["LIGHTSQ_COMPARE_TREE"]) / "conf"
+        if name != "lightsq.conf" or not (conf / "__init__.py").is_file():
+            return None
+        return importlib.util.spec_from_file_location(
+            name, conf / "__init__.py", submodule_search_locations=[str(conf)])
+
+if os.environ.get("LIGHTSQ_COMPARE_TREE"):
+    sys.meta_path.insert(0, _TreeConfigs())
 from lightsq.api import load_config
 from lightsq.app import run_job
 cfg = load_config(sys.argv[1], ["input=" + sys.argv[2], "cache.enabled=false", *sys.argv[3:]])
@@ -36,7 +50,9 @@ print(json.dumps({k: m[k] for k in ("wall_seconds", "N", "iou", "cd", "overlap_r
 def run_one(tree: Path | None, pipeline: str, mesh: str, overrides=()) -> dict:
     """One job in a fresh process, importing lightsq from ``tree`` (None: this one)."""
     env = dict(os.environ)
+    env.pop("LIGHTSQ_COMPARE_TREE", None)
     if tree is not None:
+        env["LIGHTSQ_COMPARE_TREE"] = str(Path(tree).resolve())
         env["PYTHONPATH"] = os.pathsep.join([str(tree), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     # From a neutral folder: ``python -c`` puts its working folder first on the path.
     with tempfile.TemporaryDirectory(prefix="lightsq-compare-") as cwd:

@@ -13,6 +13,9 @@ import pytest
 
 from lightsq.bench.results import MAIN_METRICS, read_csv
 
+# Its tests share module-scoped runs: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("bench_sweep")
+
 PIPELINES = ["carve", "mps"]
 STAGES = ["canonicalize", "voxelize", "orient", "fill", "budget", "export", "reference", "evaluate"]
 PLOTS = ["box_cd.png", "box_emd.png", "box_iou.png", "box_overlap_rate.png", "box_N.png",

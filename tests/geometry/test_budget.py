@@ -11,6 +11,9 @@ from lightsq.metrics.volume import voxel_iou
 from lightsq.primitives import Primitive
 from lightsq.stages.budget import GreedyBudget
 
+# Its tests share module-scoped runs: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("budget")
+
 GRID = Grid(32)
 FIT = FitConfig(n_iter=6)  # short merge fits keep the test fast
 

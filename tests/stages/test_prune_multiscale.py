@@ -54,10 +54,21 @@ def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_fil
     assert moved.metrics["N"] < base.metrics["N"]
 
 
-def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, tmp_path):
+@pytest.fixture(scope="module")
+def table_cache(tmp_path_factory):
+    """One stage cache for the table's runs: each test below varies multiscale alone."""
+    return tmp_path_factory.mktemp("table_cache")
+
+
+#: The tests sharing ``table_cache`` run on one worker (pytest-xdist).
+table_runs = pytest.mark.xdist_group("table_runs")
+
+
+@table_runs
+def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, table_cache):
     path = shape_file("table")
-    base = _job(path, tmp_path)
-    refined = _job(path, tmp_path, "stage.multiscale.targets=[0]")
+    base = _job(path, table_cache)
+    refined = _job(path, table_cache, "stage.multiscale.targets=[0]")
     upstream = {"canonicalize", "voxelize", "orient", "slice_planes", "convex_split", "merge", "block", "regrow",
                 "fill", "prune", "refine_joint", "reference"}
     assert set(refined.metrics["cache_hits"]) == upstream
@@ -67,9 +78,10 @@ def test_multiscale_targets_reuse_the_cache_and_replace_the_target(shape_file, t
     assert [p.id for p in after] == list(range(len(after)))
 
 
-def test_unknown_target_is_a_clear_error(shape_file, tmp_path):
+@table_runs
+def test_unknown_target_is_a_clear_error(shape_file, table_cache):
     with pytest.raises(ConfigError, match=r"no primitive with id 99"):
-        _job(shape_file("table"), tmp_path, "stage.multiscale.targets=[99]")
+        _job(shape_file("table"), table_cache, "stage.multiscale.targets=[99]")
 
 
 def test_refining_a_poor_primitive_covers_its_region_better(shape_file):
@@ -150,18 +162,19 @@ def test_auto_targets_rank_by_mean_surface_error_or_total_misfit():
         GridSplit(targets="auto", auto_measure="max").chosen((), sdf, g)
 
 
+@table_runs
 def test_multiscale_benchmark_refines_each_target_once_and_scores_as_the_pipeline(
-        shape_file, tmp_path):
+        shape_file, table_cache):
     from experiments.multiscale import measure
     path = shape_file("table")
-    overrides = [f"cache.dir={tmp_path}", *FAST]
+    overrides = [f"cache.dir={table_cache}", *FAST]
     r = measure(str(path), k=2, overrides=overrides)
     assert [t["id"] for t in r["targets"]] == sorted(t["id"] for t in r["targets"])
     assert len(r["targets"]) == 2
     assert all(t["after"] >= t["before"] for t in r["targets"])
     assert all((t["choice"] is None) == (t["after"] == t["before"]) for t in r["targets"])
     # The same refinement through the pipeline gives the same primitives and metrics.
-    job = _job(path, tmp_path, "stage.multiscale.targets=auto", "stage.multiscale.k=2")
+    job = _job(path, table_cache, "stage.multiscale.targets=auto", "stage.multiscale.k=2")
     assert job.metrics["N"] == r["after"]["N"]
     assert job.metrics["iou"] == pytest.approx(r["after"]["iou"])
     assert job.metrics["cd"] == pytest.approx(r["after"]["cd"])

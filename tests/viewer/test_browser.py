@@ -16,6 +16,9 @@ from lightsq.api import load_config
 from lightsq.io import load_primitives
 from test_server import snapshot
 
+# Its tests share module-scoped runs: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("browser")
+
 CHROMIUM = Path(os.environ.get("LIGHTSQ_CHROMIUM", "/usr/bin/chromium"))
 playwright_api = pytest.importorskip("playwright.sync_api", reason="the playwright package is not installed")
 if not CHROMIUM.exists():
