@@ -126,21 +126,17 @@ def load_input(cfg: DictConfig, mesh=None, source: SourceFile | None = None):
 
 
 def execute(cfg: DictConfig, mesh=None, pipeline: Pipeline | None = None,
-            source: SourceFile | None = None, given=None, loaded: bool = False):
+            source: SourceFile | None = None, given=None):
     """Load the configured input and run the configured pipeline through its cache.
 
     ``mesh`` (a loaded :class:`~lightsq.io.Mesh`) replaces loading ``cfg.input``; ``source``
-    then says which file it was read from (:func:`source_of`; unknown when not given);
-    ``loaded=True`` says both come from :func:`load_input` already.
+    then says which file it was read from (:func:`source_of`; unknown when not given).
     ``pipeline`` is ``build_pipeline(cfg)`` when given already. ``given`` maps artifact
     names to values supplied instead of computed (see :func:`build_pipeline`).
     Returns ``(RunResult, mesh, source, path)``.
     """
     given = dict(given or {})
-    if loaded:
-        path = input_path(cfg)
-    else:
-        mesh, source, path = load_input(cfg, mesh, source)
+    mesh, source, path = load_input(cfg, mesh, source)
     pipeline = build_pipeline(cfg, tuple(given)) if pipeline is None else pipeline
     cache = Cache(Path(str(cfg.cache.dir))) if cfg.cache.enabled else None
     display = progress.terminal_progress(sys.stderr, quiet=bool(cfg.get("quiet", False)))
@@ -170,7 +166,7 @@ def run_job(cfg: DictConfig, run_dir: Path | None, mesh=None,
     loading = time.perf_counter() - started
     pipeline = build_pipeline(cfg, tuple(given))
     started = time.perf_counter() - loading
-    result, mesh, source, path = execute(cfg, mesh, pipeline, source, given, loaded=True)
+    result, mesh, source, path = execute(cfg, mesh, pipeline, source, given)
     files = dict(result.artifacts.get(keys.FILES.name, {}))
     metrics = dict(result.artifacts.get(keys.METRICS.name, {}))
     metrics["seconds"] = {r.name: round(r.seconds, 4) for r in result.records}

@@ -31,8 +31,10 @@ class _TreeConfigs(importlib.abc.MetaPathFinder):
     # The tree's own conf/ as lightsq.conf: an editable install maps the package to the
     # checkout it was installed from, whatever tree the code is imported from.
     def find_spec(self, name, path=None, target=None):
+        if name != "lightsq.conf":
+            return None
         conf = Path(os.environ["LIGHTSQ_COMPARE_TREE"]) / "conf"
-        if name != "lightsq.conf" or not (conf / "__init__.py").is_file():
+        if not (conf / "__init__.py").is_file():  # an older tree finds its configs itself
             return None
         return importlib.util.spec_from_file_location(
             name, conf / "__init__.py", submodule_search_locations=[str(conf)])

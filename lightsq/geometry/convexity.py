@@ -26,7 +26,7 @@ optionally a third one from the shape's SDF:
   hull, so a crease loses about two voxels of depth (a snowman's hat-on-head crease,
   0.08 deep, measures 0.035 digitally and passes CoACD's 0.05). ``h_s`` takes the part's
   voxels on the shape's surface, moves each onto the zero level set along the SDF's
-  gradient (:func:`surface_offsets`), and measures the largest depth of those points
+  gradient (:func:`~lightsq.geometry.voxelparts.surface_offsets`), and measures the largest depth of those points
   inside the convex hull of the points and the part's lattice. Points on a convex surface
   are on that hull, so convex parts still score (nearly) 0; cut faces are planes of the
   hull, and points near them are not measured (:func:`_surface_depth`).
@@ -34,8 +34,9 @@ optionally a third one from the shape's SDF:
 All terms are lengths in normalized units, so small parts have small concavity: a
 sliver never looks concave enough to be cut again, unlike with a relative ratio.
 
-Speed: for the lattice hull Qhull gets only the voxels that are extreme on their x-, y-
-and z-lines (every hull vertex is one; typically tens of points); the lattice points
+Speed: for the lattice hull Qhull gets only the voxels that are extreme on every lattice
+line through them along the axes and the diagonals (every hull vertex is one;
+typically tens of points); the lattice points
 inside the hull are counted column by column from the facet planes; ``h`` is an exact
 distance transform of the part's box for small boxes (:mod:`lightsq.geometry.edt`), and
 otherwise a k-d tree query of a deficit sub-lattice refined at full resolution around its
@@ -59,6 +60,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from . import edt, hullkernels
+from .voxelparts import boundary, box_slices, crop, cut_faces
 
 _K_RV = 0.3           # CoACD's weight of the volume term
 _CUT_BAND = 2         # voxels next to a cut face that the surface term does not measure
@@ -98,63 +100,11 @@ class ConcavityTerms:
         return float(max(self.hausdorff, self.surface, k * self.rv))
 
 
-def crop(part) -> tuple[np.ndarray, np.ndarray]:
-    """Crop a part to its bounding box.
-
-    Parameters
-    ----------
-    part : (X, Y, Z) bool array, or (n, 3) int voxel indices
-
-    Returns
-    -------
-    lo : (3,) int
-        Index of the box's first voxel.
-    mask : (x, y, z) bool
-        The part inside its tight bounding box (empty ``(0, 0, 0)`` if the part is).
-    """
-    part = np.asarray(part)
-    if part.ndim == 3:
-        idx = np.argwhere(part.astype(bool, copy=False))
-    elif part.ndim == 2 and part.shape[1] == 3:
-        idx = part.astype(np.int64)
-    elif part.size == 0:
-        idx = np.zeros((0, 3), np.int64)
-    else:
-        raise ValueError(f"a part is a 3-D mask or (n, 3) indices, got shape {part.shape}")
-    if len(idx) == 0:
-        return np.zeros(3, np.int64), np.zeros((0, 0, 0), bool)
-    lo = idx.min(axis=0)
-    mask = np.zeros(tuple(idx.max(axis=0) - lo + 1), bool)
-    mask[tuple((idx - lo).T)] = True
-    return lo, mask
-
-
-def boundary(mask: np.ndarray) -> np.ndarray:
-    """Part voxels with a non-part 6-neighbour (outside the box counts as non-part).
-
-    Parameters
-    ----------
-    mask : (x, y, z) bool
-
-    Returns
-    -------
-    (x, y, z) bool
-    """
-    inner = np.zeros_like(mask)
-    inner[1:-1, 1:-1, 1:-1] = mask[1:-1, 1:-1, 1:-1]
-    for ax in range(3):
-        for sh in (slice(None, -2), slice(2, None)):
-            sl = [slice(1, -1)] * 3
-            sl[ax] = sh
-            inner[1:-1, 1:-1, 1:-1] &= mask[tuple(sl)]
-    return mask & ~inner
-
 
 def _hull_candidates(mask: np.ndarray) -> np.ndarray:
-    """Voxels extreme on their x-, y- and z-lines: a superset of the hull vertices, ``(m, 3)``.
-
-    A hull vertex of a lattice set is extreme along every line through it, in particular
-    along the three axis-parallel ones.
+    """Voxels extreme on every lattice line through them along the axes and the diagonals
+    (:func:`lightsq.geometry.hullkernels.line_extremes`): a superset of the hull vertices,
+    ``(m, 3)``. A hull vertex of a lattice set is extreme along every line through it.
     """
     return hullkernels.line_extremes(np.ascontiguousarray(mask, dtype=np.bool_))
 
@@ -182,86 +132,13 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
     return hullkernels.lattice_in_planes(np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
 
 
-def box_slices(lo, shape) -> tuple[slice, ...]:
-    """Index of the box of ``shape`` voxels starting at voxel ``lo``."""
-    return tuple(slice(int(o), int(o) + int(n)) for o, n in zip(lo, shape))
-
-
-def surface_offsets(sdf: np.ndarray, voxel: float, max_shift: float = 1.0) -> np.ndarray:
-    """Where the surface is, seen from each interior voxel on it (input of ``h_s``).
-
-    A voxel is on the surface if it is interior (``sdf < 0``) and a 6-neighbour is not
-    (or lies beyond the grid). Its surface point is its centre moved to the zero level
-    set along the SDF's gradient, ``-sdf / V * grad / |grad|`` in voxel units (central
-    differences). A surface voxel of an exact SDF is at most a voxel from the surface, so
-    the shift is capped at ``max_shift`` voxels: an inexact SDF (a clamped or smoothed
-    one) cannot throw a point further.
-
-    Parameters
-    ----------
-    sdf : (X, Y, Z) float
-        Signed distance on the grid, normalized units.
-    voxel : float
-        Voxel edge ``V``.
-    max_shift : float
-        Longest shift, in voxels.
-
-    Returns
-    -------
-    (X, Y, Z, 3) float32
-        The shift of each surface voxel's centre in voxel units; NaN off the surface.
-    """
-    sdf = np.asarray(sdf, dtype=np.float64)
-    idx = np.argwhere(boundary(sdf < 0))
-    out = np.full(sdf.shape + (3,), np.nan, np.float32)
-    if len(idx) == 0:
-        return out
-    grad = np.empty((len(idx), 3))
-    for ax in range(3):
-        up, dn = idx.copy(), idx.copy()
-        up[:, ax] = np.minimum(idx[:, ax] + 1, sdf.shape[ax] - 1)
-        dn[:, ax] = np.maximum(idx[:, ax] - 1, 0)
-        grad[:, ax] = (sdf[tuple(up.T)] - sdf[tuple(dn.T)]) / np.maximum(up[:, ax] - dn[:, ax], 1)
-    norm = np.linalg.norm(grad, axis=1)
-    unit = grad / np.where(norm > _EPS, norm, 1.0)[:, None]
-    shift = -(sdf[tuple(idx.T)] / voxel)[:, None] * unit
-    length = np.linalg.norm(shift, axis=1)
-    shift *= (np.minimum(length, max_shift) / np.where(length > _EPS, length, 1.0))[:, None]
-    out[tuple(idx.T)] = shift
-    return out
-
-
-def cut_faces(lo, mask: np.ndarray, interior: np.ndarray) -> np.ndarray:
-    """Part voxels with a 6-neighbour inside the shape but not in the part.
-
-    Parameters
-    ----------
-    lo : (3,) int
-        First voxel of the part's box in ``interior``.
-    mask : (x, y, z) bool
-        The part, cropped to that box.
-    interior : (X, Y, Z) bool
-        The whole shape's interior.
-
-    Returns
-    -------
-    (x, y, z) bool, cropped like ``mask``.
-    """
-    lo = np.asarray(lo, np.int64)
-    plo = np.maximum(lo - 1, 0)
-    phi = np.minimum(lo + mask.shape + 1, interior.shape)
-    other = interior[box_slices(plo, phi - plo)].copy()
-    inner = box_slices(lo - plo, mask.shape)
-    other[inner] &= ~mask
-    return ndimage.binary_dilation(other)[inner] & mask
-
 
 def _surface_depth(mask: np.ndarray, offsets: np.ndarray, cut: np.ndarray | None,
                    band: int = _CUT_BAND, chunk: int = 256) -> float:
     """Largest depth (voxels) of the part's surface points inside their convex hull.
 
     The hull is that of the points and the part's lattice hull candidates. Points within
-    ``band`` voxels (inside the part) of a cut face, ``cut`` (:func:`cut_faces`), shape the
+    ``band`` voxels (inside the part) of a cut face, ``cut`` (:func:`~lightsq.geometry.voxelparts.cut_faces`), shape the
     hull but are not measured: a cut a voxel off a junction leaves a rim of the
     neighbouring piece, whose crease against the part is as deep as the cut is misplaced
     (twice as deep on a steep junction), and candidate planes are placed to a voxel at
@@ -313,7 +190,7 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
     max_queries : int
         At most this many deficit lattice points are queried for ``h``.
     surface : (X, Y, Z, 3) float, optional
-        :func:`surface_offsets` of the shape on the part's grid; gives the surface term
+        :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape on the part's grid; gives the surface term
         ``h_s`` (0 without it).
     interior : (X, Y, Z) bool, optional
         The whole shape, when the part is a piece of it: ``h_s`` does not measure near
@@ -343,7 +220,7 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
     max_queries : int
         Budget of deficit points queried for the Hausdorff term.
     surface : (X, Y, Z, 3) float, optional
-        :func:`surface_offsets` of the shape; without it ``h_s`` is 0.
+        :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape; without it ``h_s`` is 0.
     interior : (X, Y, Z) bool, optional
         The whole shape, when the part is a piece of it (see :func:`concavity_terms`).
 
@@ -372,12 +249,12 @@ class PartHull:
     voxel : float
         Voxel edge in normalized units.
     surface : (X, Y, Z, 3) float, optional
-        :func:`surface_offsets` of the shape's grid; enables the surface term ``h_s``.
+        :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape's grid; enables the surface term ``h_s``.
     lo : (3,) int
         First voxel of the part's box in that grid.
     interior : (X, Y, Z) bool, optional
         The whole shape, when the part is a piece of it: ``h_s`` does not measure near
-        the part's :func:`cut_faces`.
+        the part's :func:`~lightsq.geometry.voxelparts.cut_faces`.
     """
 
     def __init__(self, mask: np.ndarray, voxel: float, surface: np.ndarray | None = None, *,

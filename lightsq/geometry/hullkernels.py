@@ -40,11 +40,6 @@ def lattice_in_planes(eq, X, Y, Z, eps, tol):
     return out
 
 
-#: The 13 lattice directions up to sign: the axes, the face and the space diagonals.
-DIRECTIONS = np.array([d for d in np.ndindex(3, 3, 3)], np.int64) - 1
-DIRECTIONS = DIRECTIONS[[tuple(d) > (0, 0, 0) for d in DIRECTIONS]]
-
-
 @njit(cache=True)
 def _mark_line_ends(mask, count, bit):
     """Add ``bit`` to ``count`` at the first and last part voxel of every line along the

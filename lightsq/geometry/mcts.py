@@ -23,7 +23,7 @@ A cut is admissible only if every piece keeps ``min_part_voxels`` voxels (no sli
 part is left alone once its concavity is below ``threshold``, it has no admissible cut, or
 the search finds no path that lowers the cost; the loop ends there or at ``max_parts``.
 
-Given the shape's surface (:func:`~lightsq.geometry.convexity.surface_offsets`), a second
+Given the shape's surface (:func:`~lightsq.geometry.voxelparts.surface_offsets`), a second
 pass runs the same loop on the first pass's parts with the surface term ``h_s`` in every
 concavity: it reopens the parts whose crease the lattice missed. Parts the first pass
 could not improve stay as they are, and ``max_parts`` counts both passes.
@@ -45,7 +45,8 @@ import numpy as np
 from scipy import ndimage
 
 from ..progress import report
-from .convexity import PartHull, box_slices
+from .convexity import PartHull
+from .voxelparts import box_slices
 from .grid import Grid
 from .slices import Plane
 
@@ -367,7 +368,7 @@ def convex_split(interior: np.ndarray, grid: Grid, planes: list[Plane], *,
     seed : int
         Seed of the Generator that orders expansions; equal seeds give equal labels.
     surface : (r, r, r, 3) float, optional
-        :func:`~lightsq.geometry.convexity.surface_offsets` of the shape. With it a second
+        :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape. With it a second
         pass reopens the parts the first (lattice-only) pass left, now with the surface
         term ``h_s`` in every concavity; parts the first pass could not improve stay as
         they are. Why two passes: during the search most parts are tentative pieces

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.convexity import surface_offsets
+from ..geometry.voxelparts import surface_offsets
 from ..geometry.hulls import label_by_hulls
 from ..geometry.mcts import convex_split, single_part
 from ..geometry.merge import adaptive_merge, no_merge

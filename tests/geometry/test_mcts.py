@@ -3,7 +3,8 @@ import pytest
 from scipy import ndimage
 
 from lightsq import shapes
-from lightsq.geometry.convexity import concavity, concavity_terms, surface_offsets
+from lightsq.geometry.convexity import concavity, concavity_terms
+from lightsq.geometry.voxelparts import surface_offsets
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.mcts import convex_split, greedy_split, single_part
 from lightsq.geometry.slices import Plane, saliency_planes
@@ -73,7 +74,8 @@ def test_digitised_random_polytopes_are_exactly_convex():
 
 
 def test_volume_bound_is_a_lower_bound():
-    from lightsq.geometry.convexity import PartHull, crop
+    from lightsq.geometry.convexity import PartHull
+    from lightsq.geometry.voxelparts import crop
     g = Grid(48)
     for m in (_l_shape(g), _u_shape(Grid(64))):
         ph = PartHull(crop(m)[1], g.voxel)
@@ -160,7 +162,8 @@ def test_surface_term_sees_the_crease_under_a_hat():
 
 
 def test_rim_left_by_a_cut_a_voxel_off_a_junction_is_not_charged():
-    from lightsq.geometry.convexity import _surface_depth, box_slices, crop, cut_faces
+    from lightsq.geometry.convexity import _surface_depth
+    from lightsq.geometry.voxelparts import box_slices, crop, cut_faces
     g = Grid(64)
     sdf, own = _snowman_sdf(g)
     S = surface_offsets(sdf, g.voxel)
@@ -176,7 +179,7 @@ def test_rim_left_by_a_cut_a_voxel_off_a_junction_is_not_charged():
 
 
 def test_cut_faces_are_where_the_part_meets_the_rest_of_the_shape():
-    from lightsq.geometry.convexity import crop, cut_faces
+    from lightsq.geometry.voxelparts import crop, cut_faces
     shape = np.zeros((30, 12, 12), bool)
     shape[2:12, 2:10, 2:10] = True                 # two boxes joined by a 2-voxel neck
     shape[18:28, 2:10, 2:10] = True

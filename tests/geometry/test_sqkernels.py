@@ -83,6 +83,7 @@ def test_shell_is_the_filtered_box(shape, width):
 
 def test_radial_bounds_hold_for_every_exponent():
     rng = np.random.default_rng(7)
+    skipped = 0
     for k in range(40):
         e1, e2 = rng.uniform(sq.EPS_MIN, sq.EPS_MAX, 2)
         log_a = np.log(rng.uniform(0.05, 0.6, 3))
@@ -95,3 +96,5 @@ def test_radial_bounds_hold_for_every_exponent():
             lo, hi = sqkernels._radial_bounds(p[0], p[1], p[2], e1, e2, np.exp(-log_a),
                                               0.25 * c_hi, c_hi, R, t)
             assert lo - 1e-12 <= d <= hi + 1e-12
+            skipped += hi < -0.05 or lo > 0.05
+    assert skipped > 0.5 * 40 * 300          # the bounds do rule most points off a shell

@@ -40,6 +40,8 @@ def refused_in_process(args, cwd, monkeypatch, capsys):
     decided before Hydra starts (settings, the run folder); ``(exit code, stdout, stderr)``.
     The same checks through a real process are made once per kind by the tests that use
     :func:`lightsq`; this keeps the many spellings from paying a process start each."""
+    from hydra.core.hydra_config import HydraConfig
+
     from lightsq import cli
 
     monkeypatch.chdir(cwd)
@@ -50,6 +52,8 @@ def refused_in_process(args, cwd, monkeypatch, capsys):
         code = stop.code
     else:
         raise AssertionError("the command was not refused")
+    finally:
+        HydraConfig.instance().cfg = None  # the composed config main() left set
     out = capsys.readouterr()
     return code, out.out, out.err
 

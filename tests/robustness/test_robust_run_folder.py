@@ -11,6 +11,9 @@ import pytest
 
 from robust_cli import CHEAP, assert_one_error_line, lightsq, refused_in_process, snapshot
 
+# Several tests use the session's warm run: one worker takes them all (pytest-xdist).
+pytestmark = pytest.mark.xdist_group("run_folder")
+
 RUN_FILES = {"primitives.json", "primitives.glb", "parts.glb", "primitives.usda",
              "metrics.json", "lightsq.log", ".hydra"}
 
