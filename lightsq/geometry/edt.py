@@ -58,36 +58,31 @@ def _envelope(f, d, v, z):
 
 
 @njit(cache=True)
+def _envelope_lines(a, f, d, v, z):
+    """:func:`_envelope` of every line of ``a`` along its last axis, in place (``a`` may be
+    a transposed view)."""
+    X, Y, Z = a.shape
+    for x in range(X):
+        for y in range(Y):
+            for k in range(Z):
+                f[k] = a[x, y, k]
+            _envelope(f[:Z], d[:Z], v, z)
+            for k in range(Z):
+                a[x, y, k] = d[k]
+
+
+@njit(cache=True)
 def squared_edt(features):
     """Squared distance ``(x, y, z)`` float64 from every voxel to the nearest ``True`` voxel
     of ``features`` (``inf`` everywhere when there is none)."""
     X, Y, Z = features.shape
     n = max(X, max(Y, Z))
-    out = np.empty((X, Y, Z))
-    f = np.empty(n)
-    d = np.empty(n)
-    v = np.empty(n, np.int64)
-    z = np.empty(n + 1)
-    for x in range(X):
-        for y in range(Y):
-            for k in range(Z):
-                f[k] = 0.0 if features[x, y, k] else _FAR
-            _envelope(f[:Z], d[:Z], v, z)
-            out[x, y, :] = d[:Z]
-    for x in range(X):
-        for k in range(Z):
-            for y in range(Y):
-                f[y] = out[x, y, k]
-            _envelope(f[:Y], d[:Y], v, z)
-            for y in range(Y):
-                out[x, y, k] = d[y]
-    for y in range(Y):
-        for k in range(Z):
-            for x in range(X):
-                f[x] = out[x, y, k]
-            _envelope(f[:X], d[:X], v, z)
-            for x in range(X):
-                out[x, y, k] = d[x]
+    out = np.where(features, 0.0, _FAR)
+    f, d = np.empty(n), np.empty(n)
+    v, z = np.empty(n, np.int64), np.empty(n + 1)
+    _envelope_lines(out, f, d, v, z)                        # along z
+    _envelope_lines(out.transpose(0, 2, 1), f, d, v, z)     # along y
+    _envelope_lines(out.transpose(1, 2, 0), f, d, v, z)     # along x
     return out
 
 
