@@ -30,7 +30,10 @@ try:
     outcome = "loaded"
 except InputError as err:
     outcome = "error: " + str(err)
-peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+# VmHWM, not ru_maxrss of itself: Linux carries the forking process's peak across exec, and
+# a test worker that ran pipelines in process holds far more than this child ever does.
+own = next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM'))
+peak = max(own, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
 print(outcome, "|", round(time.perf_counter() - start, 2), "|", peak // 1024)
 """
 
