@@ -230,51 +230,51 @@ def _stop_reason(n_prims: int, n_attempts: int, failures: int, cfg: FillConfig) 
 def _mark_leftovers(unfilled, carved, skip, cfg: FillConfig, V, stop: str):
     """Mark the components left when the loop ended by the rule that keeps them unfilled
     (``size`` before ``radius``), and fillable ones by the limit that stopped the loop."""
-    interior = (carved < 0) & ~skip
-    labels, n = ndimage.label(interior, structure=_STRUCT26)
-    if n == 0:
+    comps = _components(carved, skip)
+    if comps is None:
         return
-    lab = labels[interior]
-    sizes = np.bincount(lab, minlength=n + 1)
-    deepest = np.zeros(n + 1)
-    np.minimum.at(deepest, lab, carved[interior])
-    code = np.full(n + 1, REASONS.index(stop), np.uint8)
-    code[-deepest < cfg.min_radius * V] = REASONS.index("radius")
+    box, interior, labels, sizes, depth = comps
+    code = np.full(len(sizes), REASONS.index(stop), np.uint8)
+    code[depth < cfg.min_radius * V] = REASONS.index("radius")
     code[sizes < cfg.min_component_voxels] = REASONS.index("size")
-    unfilled[interior] = code[lab]
+    unfilled[box][interior] = code[labels[interior]]
 
 
-def _interior_box(interior: np.ndarray):
-    """The index box of the ``True`` voxels as slices, or None if there are none.
+def _components(carved, skip):
+    """The 26-connected components of the unskipped interior, inside its index box.
 
-    Labelling inside it numbers the components as labelling the whole grid does (the
+    Labelling inside the box numbers the components as labelling the whole grid does (the
     raster order of their first voxels is the same), for a fraction of the voxels.
+    Returns ``(box, interior, labels, sizes, depth)`` (the last two per label ``0..n``,
+    entry 0 unused; ``depth`` is the deepest ``-carved``), or None without an interior.
     """
-    box = ndimage.find_objects(interior.astype(np.int8))
-    return box[0] if box else None
+    interior = (carved < 0) & ~skip
+    boxes = ndimage.find_objects(interior.astype(np.int8))
+    if not boxes:
+        return None
+    box = boxes[0]
+    interior = interior[box]
+    labels, n = ndimage.label(interior, structure=_STRUCT26)
+    lab = labels[interior]
+    deepest = np.zeros(n + 1)
+    np.minimum.at(deepest, lab, carved[box][interior])
+    return box, interior, labels, np.bincount(lab, minlength=n + 1), -deepest
 
 
 def _next_component(carved, skip, cfg: FillConfig, V):
     """The largest fillable component: voxel indices, deepest centre and its depth."""
-    interior = (carved < 0) & ~skip
-    box = _interior_box(interior)
-    if box is None:
+    comps = _components(carved, skip)
+    if comps is None:
         return None
-    interior, carved = interior[box], carved[box]
-    labels, n = ndimage.label(interior, structure=_STRUCT26)
-    lab = labels[interior]
-    vals = carved[interior]
-    sizes = np.bincount(lab, minlength=n + 1)[1:]
-    deepest = np.zeros(n + 1)
-    np.minimum.at(deepest, lab, vals)
-    depth = -deepest[1:]
+    box, _, labels, sizes, depth = comps
+    sizes, depth = sizes[1:], depth[1:]
     ok = (sizes >= cfg.min_component_voxels) & (depth >= cfg.min_radius * V)
     if not np.any(ok):
         return None
     order = np.lexsort((-depth, -sizes))
     best = next(i for i in order if ok[i])
     local = np.nonzero(labels == best + 1)
-    vals = carved[local]
+    vals = carved[box][local]
     k = int(np.argmin(vals))
     idx = tuple(i + b.start for i, b in zip(local, box))
     center = -1.0 + V * (np.array([i[k] for i in idx], dtype=np.float64) + 0.5)
