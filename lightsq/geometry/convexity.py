@@ -325,7 +325,7 @@ def _max_distance(mask: np.ndarray, deficit: np.ndarray, nd: int, max_queries: i
     that the sub-lattice missed.
     """
     if mask.size <= 16 * max_queries:
-        return math.sqrt(edt.max_masked(edt.squared_edt(mask), deficit))
+        return math.sqrt(edt.squared_edt(mask)[deficit].max())
     tree = cKDTree(np.argwhere(boundary(mask)))
     stride = max(1, int(np.ceil((nd / max_queries) ** (1.0 / 3.0))))
     didx = np.argwhere(deficit[::stride, ::stride, ::stride]) * stride

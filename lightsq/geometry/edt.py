@@ -85,14 +85,3 @@ def squared_edt(features):
     _envelope_lines(out.transpose(1, 2, 0), f, d, v, z)     # along x
     return out
 
-
-@njit(cache=True)
-def max_masked(values, mask):
-    """Largest of ``values`` where ``mask`` holds (``-inf`` if nowhere)."""
-    best = -_FAR
-    flat_v = values.ravel()
-    flat_m = mask.ravel()
-    for i in range(flat_v.shape[0]):
-        if flat_m[i] and flat_v[i] > best:
-            best = flat_v[i]
-    return best

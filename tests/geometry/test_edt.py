@@ -16,6 +16,4 @@ def test_squared_edt_is_scipys(shape):
         want = ndimage.distance_transform_edt(~features) ** 2
         got = edt.squared_edt(features)
         np.testing.assert_array_equal(got, np.round(want))
-        deficit = ~features
-        assert edt.max_masked(got, deficit) == want[deficit].max().round()
     assert np.all(np.isinf(edt.squared_edt(np.zeros((3, 4, 5), bool))))
