@@ -121,6 +121,12 @@ class MeshSDF:
             inside[~defined] = w > 0.5
         return closest, inside
 
+    @property
+    def oriented_faces(self) -> np.ndarray:
+        """The faces oriented coherently and outwards (:func:`meshsign.oriented_outward`)."""
+        self._orient()
+        return self._oriented
+
     def _orient(self):
         if self._oriented is None:
             self._oriented = meshsign.oriented_outward(self.vertices, self.faces)
@@ -231,8 +237,36 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         inside[far] = _far_side(far, inside[nearest])
         cps[far] = cps[nearest]
         _refine_far(cps, far, grid.voxel, passes)
+    if sdf_at.sign_used == "winding":
+        _settle_cavities(inside, sdf_at, grid)
     dist = np.linalg.norm(grid.centers().reshape(grid.shape + (3,)) - cps, axis=3)
     return np.where(inside, -dist, dist).astype(np.float32), sdf_at.sign_used
+
+
+def _settle_cavities(inside: np.ndarray, sdf_at: "MeshSDF", grid: Grid) -> None:
+    """Give enclosed outside voxels the winding number's side (in place).
+
+    The pseudonormal test is exact for the true closest point of a clean closed surface,
+    but where two sheets nearly touch (a slit-thin groove, a marching-cubed crease) the
+    closest point a float32 query returns can sit on the wrong sheet, and a voxel a few
+    voxels deep comes out outside: measured on a marching-cubed L-bracket, pairs of voxels
+    3.4 V inside, which the convex split then reads as a cavity and cuts around. Real
+    cavities are rare and small, so every outside region not connected to the grid's
+    border is checked by the generalized winding number, which is robust there, and
+    takes its side (``w > 1/2``) voxel by voxel.
+    """
+    labels, n = ndimage.label(~inside)
+    if n <= 1:
+        return
+    border = np.unique(np.concatenate([labels[[0, -1]].ravel(), labels[:, [0, -1]].ravel(),
+                                       labels[:, :, [0, -1]].ravel()]))
+    enclosed = np.ones(n + 1, bool)
+    enclosed[border] = False
+    enclosed[0] = False
+    idx = np.argwhere(enclosed[labels])
+    if len(idx):
+        w = meshsign.winding_number(sdf_at.vertices, sdf_at.oriented_faces, grid.point_of(idx))
+        inside[tuple(idx[w > 0.5].T)] = True
 
 
 @njit(cache=True)

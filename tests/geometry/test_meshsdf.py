@@ -140,3 +140,20 @@ def test_overlapping_shells_are_inside_wherever_either_holds_the_point():
     clear = (np.abs(np.linalg.norm(c, axis=1) - R) > 0.02) & \
         (np.abs(np.linalg.norm(c - [0.35, 0, 0], axis=1) - R) > 0.02)
     np.testing.assert_array_equal((sdf.reshape(-1) < 0)[clear], inside[clear])
+
+
+def test_a_groove_between_touching_sheets_leaves_no_false_cavity():
+    # The L-bracket's arm stands on its base with flush sides: the two rounded edges
+    # meet in a slit-thin groove, where closest points can land on the wrong sheet and
+    # the pseudonormal called 98 voxels up to 3.4 V deep "outside".
+    from lightsq import shapes
+
+    parts = shapes.l_bracket()
+    v, f = shapes.union_mesh(parts, resolution=96)
+    grid = Grid(100)
+    center, scale = meshsdf.normalization(v, grid, 2.0)
+    sdf, used = meshsdf.signed_distance((v - center) / scale, f, grid)
+    assert used == "winding"
+    truth, _ = shapes.union_sdf(grid.centers() * scale + center, parts)
+    clear = np.abs(truth) > 1.5 * grid.voxel * scale
+    np.testing.assert_array_equal((sdf.reshape(-1) < 0)[clear], (truth < 0)[clear])
