@@ -11,7 +11,9 @@ coordinates are ``y = R^T x``) from a small candidate set:
 - boxes flush with a face of the convex hull: a minimum-volume bounding box has a face on a
   hull face in most cases (O'Rourke 1985 shows it has two edges on hull faces; one face is
   the usual case and a good approximation), and the hull face's normal plus the
-  smallest-area rectangle of the projection on that plane give the box's axes.
+  smallest-area rectangle of the projection on that plane give the box's axes;
+- for a shape of revolution (a dumbbell, a snowman, a vase), its axis
+  (:func:`revolution_axis`), which no box finds: every box about it is as small.
 
 Every rotation is reported closest to the input's axes (:func:`nearest_to_input`): a
 rotation and its column permutations and sign flips describe the same box, and the one
@@ -23,7 +25,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 #: The 48 signed permutation matrices, in a fixed order (ties go to the first).
 _SIGNED_PERMUTATIONS = np.array([
@@ -173,10 +175,17 @@ def _least_turn(boxes: list[tuple[float, np.ndarray]], tie: float) -> np.ndarray
 
 def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
                      tie: float = 0.001, keep_angle: float = 10.0, min_gain: float = 0.03,
-                     max_normals: int = 64) -> tuple[np.ndarray, str]:
+                     max_normals: int = 64, revolution: float = 1.2,
+                     revolution_gain: float = 0.02) -> tuple[np.ndarray, str]:
     """The orientation of a near-minimum-volume bounding box, preferring the input's axes.
 
-    Candidates are boxes (:func:`flush_boxes`) with one axis along an input axis (*turns*),
+    A shape of revolution (:func:`revolution_axis` with ``max_ratio=revolution``; 0 turns
+    this off) is settled first, by its axis (:func:`revolution_rotation` with
+    ``min_gain=revolution_gain``), rule ``axis``: every box about that axis is nearly as
+    small, so box volume and surface alignment cannot see it, and a dumbbell tilted 30
+    degrees would be cut as it comes (measured: N 121 for 3 parts).
+
+    Otherwise, candidates are boxes (:func:`flush_boxes`) with one axis along an input axis (*turns*),
     along a principal axis (*principal boxes*) or along the normal of one of the largest
     hull faces, each scored by its volume. The rule, first match wins, with ``V*`` the
     smallest volume found:
@@ -213,15 +222,23 @@ def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
         Least :func:`surface_alignment` gain of a turn or tilt over the input's axes.
     max_normals : int
         Hull face directions tried (largest total area first).
+    revolution : float
+        Largest sample-distance ratio of a shape of revolution; 0: no ``axis`` rule.
+    revolution_gain : float
+        Least gain in squared surface share of a turn about a shape of revolution's axis
+        (:func:`revolution_rotation`).
 
     Returns
     -------
     R : (3, 3) float64
         Rotation; columns are the canonical axes in the input's coordinates.
     rule : str
-        ``"input"``, ``"turn"`` or ``"tilt"``.
+        ``"axis"``, ``"input"``, ``"turn"`` or ``"tilt"``.
     """
     vertices = np.asarray(vertices, dtype=np.float64)
+    axis = revolution_axis(vertices, faces, max_ratio=revolution) if revolution > 0 else None
+    if axis is not None:
+        return revolution_rotation(vertices, faces, axis, min_gain=revolution_gain), "axis"
     try:
         hull = ConvexHull(vertices)
     except QhullError:  # flat or degenerate: no volume to compare
@@ -242,3 +259,106 @@ def min_box_rotation(vertices: np.ndarray, faces: np.ndarray, keep: float = 0.1,
     if surface_alignment(vertices, faces, R) < surface_alignment(vertices, faces, np.eye(3)) + min_gain:
         return np.eye(3), "input"
     return R, rule
+
+
+def _face_frame(vertices: np.ndarray, faces: np.ndarray):
+    """Triangles ``(m, 3, 3)``, their areas and the surface's area-weighted centroid."""
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    w = area / max(area.sum(), 1e-300)
+    return tri, area, w @ tri.mean(axis=1)
+
+
+def surface_samples(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """``n`` points uniform on the surface (by area), from a seeded generator, ``(n, 3)``."""
+    tri, area, _ = _face_frame(vertices, faces)
+    rng = np.random.default_rng(seed)
+    idx = rng.choice(len(tri), size=n, p=area / max(area.sum(), 1e-300))
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    t = tri[idx]
+    return t[:, 0] * (1 - s)[:, None] + t[:, 1] * (s * (1 - r2))[:, None] \
+        + t[:, 2] * (s * r2)[:, None]
+
+
+def _turn_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues)."""
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+def revolution_axis(vertices: np.ndarray, faces: np.ndarray, tie: float = 0.1,
+                    max_ratio: float = 1.2, samples: int = 4000) -> np.ndarray | None:
+    """The axis of a shape of revolution, or None.
+
+    A candidate is a principal axis whose two other second moments tie within ``tie``
+    (relative) while its own differs by more: one distinct axis, so a sphere or a cube,
+    with none, has no candidate. The shape is taken as one of revolution about it when
+    turning a surface sample about it (by 45 and 60 degrees, through the centroid, so any
+    symmetry finer than 15 degrees passes) leaves the points at most ``max_ratio`` times
+    as far (mean nearest distance) from a second, independent sample as the unturned
+    points are: the ratio is about 1 for a dumbbell or a snowman with a square hat
+    (measured 1.00-1.08), and 1.3-13 on the 53 real meshes of the development data, a
+    lamp post the nearest, so tessellation and sample density cancel out.
+
+    Returns
+    -------
+    (3,) float64 or None
+        Unit axis, signed towards the input axis it is nearest.
+    """
+    tri, area, centre = _face_frame(vertices, faces)
+    w = area / max(area.sum(), 1e-300)
+    d = tri.mean(axis=1) - centre
+    vals, vecs = np.linalg.eigh((d * w[:, None]).T @ d)
+    scale = max(vals.max(), 1e-300)
+    cand = [k for k in range(3)
+            if abs(vals[(k + 1) % 3] - vals[(k + 2) % 3]) <= tie * max(vals[(k + 1) % 3], vals[(k + 2) % 3])
+            and min(abs(vals[k] - vals[(k + 1) % 3]), abs(vals[k] - vals[(k + 2) % 3])) > tie * scale]
+    if len(cand) != 1:
+        return None
+    u = vecs[:, cand[0]]
+    a = surface_samples(vertices, faces, samples, 0)
+    tree = cKDTree(surface_samples(vertices, faces, samples, 1))
+    base = max(float(tree.query(a)[0].mean()), 1e-300)
+    for angle in (np.pi / 4, np.pi / 3):
+        turned = (a - centre) @ _turn_about(u, angle).T + centre
+        if float(tree.query(turned)[0].mean()) > max_ratio * base:
+            return None
+    k = int(np.argmax(np.abs(u)))
+    return u if u[k] > 0 else -u
+
+
+def revolution_rotation(vertices: np.ndarray, faces: np.ndarray, axis: np.ndarray,
+                        min_gain: float = 0.02, steps: int = 180, upright: float = 1.0,
+                        flat: float = 5.0) -> np.ndarray:
+    """Canonical axes for a shape of revolution about ``axis``.
+
+    The axis goes onto the input axis it is nearest, by the smallest rotation (none when
+    it is within ``upright`` degrees: the input is upright already). Turns about the
+    axis change nothing of the round body, so the one of ``steps`` in a quarter turn
+    that squares most of the rest (a hat's box, a handle) is taken: the largest share of
+    the surface whose normal is within ``flat`` degrees of an axis, if it gains at least
+    ``min_gain`` over no turn; smaller gains and ties keep the least turn. That share,
+    unlike :func:`surface_alignment`, is blind to a round body's tessellation: turning a
+    marching-cubed dumbbell gains at most 0.013 of it at 64^3 and 0.003 at 96^3, squaring
+    a snowman's hat 0.025-0.032.
+    """
+    k = int(np.argmax(np.abs(axis)))
+    e = np.eye(3)[k]
+    cross = np.cross(e, axis)
+    sin = float(np.linalg.norm(cross))
+    if np.degrees(np.arcsin(min(sin, 1.0))) <= upright:
+        R = np.eye(3)
+    else:
+        R = _turn_about(cross / sin, float(np.arctan2(sin, e @ axis)))
+    tri, area, _ = _face_frame(vertices, faces)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    angles = np.arange(steps) * (0.5 * np.pi / steps)
+    cos = np.cos(np.radians(flat))
+    share = np.array([area[np.abs(n @ (_turn_about(R[:, k], a) @ R)).max(axis=1) > cos].sum()
+                      for a in angles]) / max(area.sum(), 1e-300)
+    best = int(np.argmax(np.round(share, 9)))
+    if share[best] - share[0] < min_gain:
+        best = 0
+    return nearest_to_input(_turn_about(R[:, k], float(angles[best])) @ R)

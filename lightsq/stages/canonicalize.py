@@ -60,21 +60,25 @@ class PrincipalAxes(_Canonicalize):
 @dataclass(frozen=True)
 class MinimumBox(_Canonicalize):
     """The axes of a near-minimum-volume bounding box, keeping the input's axes, then its
-    up axis, when that is nearly as good
+    up axis, when that is nearly as good; a shape of revolution's own axis
     (:func:`~lightsq.geometry.orientation.min_box_rotation`)."""
 
-    version = 1
+    # 2: the axis of a shape of revolution
+    version = 2
 
     keep: float = 0.1
     tie: float = 0.001
     keep_angle: float = 10.0
     min_gain: float = 0.03
     max_normals: int = 64
+    revolution: float = 1.2
+    revolution_gain: float = 0.02
 
     def __call__(self, mesh):
         R, rule = orientation.min_box_rotation(mesh.vertices, mesh.faces, self.keep, self.tie,
                                                self.keep_angle, self.min_gain,
-                                               int(self.max_normals))
+                                               int(self.max_normals), self.revolution,
+                                               self.revolution_gain)
         angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
         log.info("canonicalize: %s axes (turned %.1f degrees)", rule, angle)
         return _turned(mesh, R)

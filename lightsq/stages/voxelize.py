@@ -27,7 +27,9 @@ class Voxelize(Stage):
 
     inputs = (keys.MESH,)
     outputs = (keys.FRAME, keys.GRID, keys.SDF, keys.TSDF)
-    version = 2  # 2: exact distances in a band, propagated beyond; winding-number sign
+    # 2: exact distances in a band, propagated beyond; winding-number sign; 3: enclosed
+    # outside regions checked by the winding number
+    version = 3
 
     resolution: int = 100
     margin: float = 2.0

@@ -103,3 +103,67 @@ def test_symmetric_shapes_get_one_rotation_however_perturbed(parts, pose):
         np.testing.assert_allclose(R, R0, atol=1e-2)  # within half a degree
     if pose is not TILT:
         np.testing.assert_array_equal(R0, np.eye(3))
+
+
+DUMBBELL = shapes.dumbbell()
+
+
+def _snowman_hat_turn(R, pose):
+    """Degrees by which the snowman's square hat sits off the canonical axes (mod 90)."""
+    edge, axis = R.T @ (pose @ [1.0, 0, 0]), R.T @ (pose @ [0, 0, 1.0])
+    k = int(np.argmax(np.abs(axis)))           # the canonical axis the snowman stands on
+    a, b = [edge[j] for j in range(3) if j != k]
+    angle = np.degrees(np.arctan2(abs(b), abs(a))) % 90.0
+    return min(angle, 90.0 - angle)
+
+
+@pytest.mark.parametrize("pose", [TILT, Rotation.from_euler("xyz", [60, -20, 10], degrees=True).as_matrix()],
+                         ids=["tilted", "steep"])
+def test_a_tilted_shape_of_revolution_is_set_on_its_axis(pose):
+    v, f = _mesh(DUMBBELL, pose, resolution=48)
+    axis = orientation.revolution_axis(v, f)
+    assert axis is not None
+    assert abs(axis @ (pose @ [1.0, 0, 0])) > 0.999          # the bar's direction
+    R, rule = orientation.min_box_rotation(v, f)
+    assert rule == "axis"
+    # the canonical frame has the bar along an axis: the nearest one, by the least turn
+    along = np.abs(R.T @ (pose @ [1.0, 0, 0]))
+    assert along.max() > 0.999
+    assert int(np.argmax(along)) == int(np.argmax(np.abs(axis)))
+
+
+def test_an_upright_shape_of_revolution_is_left_alone():
+    # (at 48^3 and coarser the facets of a round body can square 2 % more of the surface
+    # turned 45 degrees about its axis, which is harmless there and left to min_gain)
+    R, rule = orientation.min_box_rotation(*_mesh(DUMBBELL, resolution=64))
+    assert rule == "axis"
+    np.testing.assert_array_equal(R, np.eye(3))
+
+
+@pytest.mark.parametrize("pose", [SPIN, TILT], ids=["spun", "tilted"])
+def test_a_snowman_is_turned_about_its_axis_to_square_its_hat(pose):
+    v, f = _mesh(shapes.snowman(), pose, resolution=64)
+    R, rule = orientation.min_box_rotation(v, f)
+    assert rule == "axis"
+    assert abs(R.T @ (pose @ [0, 0, 1.0])).max() > 0.999       # its axis on an axis
+    assert _snowman_hat_turn(R, pose) < 2.0                   # the hat square (0.5 deg steps)
+    # with the turn about the axis off, the spun snowman keeps its hat where it was
+    R_kept, _ = orientation.min_box_rotation(v, f, revolution_gain=1.0)
+    if pose is SPIN:
+        assert _snowman_hat_turn(R_kept, pose) > 25.0
+
+
+@pytest.mark.parametrize("parts", [shapes.table(), shapes.figure(), CUBE, SPHERE],
+                         ids=["table", "figure", "cube", "sphere"])
+def test_shapes_with_no_single_axis_of_revolution_have_none(parts):
+    v, f = _mesh(parts, TILT, resolution=40)
+    assert orientation.revolution_axis(v, f) is None
+
+
+def test_a_nearly_round_body_with_a_slanted_rod_is_no_shape_of_revolution():
+    # the askew tail of test_an_askew_smallest_box...: round about the rod to a glance
+    # (one distinct second moment), but the body's ellipsoid is not
+    rod = Rotation.from_euler("xyz", [0, 50, 35], degrees=True).as_matrix()
+    v, f = _mesh([shapes.part([1, 1], [0.35, 0.3, 0.3], [0, 0, 0]),
+                  shapes.part([1, 1], [1.2, 0.08, 0.08], [0, 0, 0], rod)], resolution=48)
+    assert orientation.revolution_axis(v, f) is None
