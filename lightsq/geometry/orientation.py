@@ -298,8 +298,9 @@ def revolution_axis(vertices: np.ndarray, faces: np.ndarray, tie: float = 0.1,
     symmetry finer than 15 degrees passes) leaves the points at most ``max_ratio`` times
     as far (mean nearest distance) from a second, independent sample as the unturned
     points are: the ratio is about 1 for a dumbbell or a snowman with a square hat
-    (measured 1.00-1.08), and 1.3-13 on the 53 real meshes of the development data, a
-    lamp post the nearest, so tessellation and sample density cancel out.
+    (measured 1.00-1.08), and at least 1.32 about any principal axis of the 53 real meshes
+    of the development data (a lamp post the nearest); tessellation and sample density
+    cancel out in the ratio.
 
     Returns
     -------

@@ -19,7 +19,7 @@ def test_posed_parts_turn_the_whole_shape():
 def test_tilted_shapes_keep_the_upright_structure(tmp_path):
     overrides = [f"cache.dir={tmp_path / 'cache'}", *FAST]
     rows = [score_shape(name, "lightsq", tmp_path, overrides, pose, mesh_resolution=64)
-            for name in ("table", "l_bracket") for pose in ("upright", "tilted")]
+            for name in ("table", "l_bracket", "dumbbell") for pose in ("upright", "tilted")]
     summary = pose_summary(rows)
     up, tilted = summary[("lightsq", "upright")], summary[("lightsq", "tilted")]
     assert tilted["pure"] >= 0.97
