@@ -24,7 +24,7 @@ from lightsq.stages.voxelize import Voxelize
 
 def sphere(faces: int) -> Mesh:
     """A UV sphere with about ``faces`` triangles."""
-    n = max(4, int(round((1 + math.sqrt(1 + 2 * faces)) / 2)))
+    n = max(4, int(round((1 + math.sqrt(1 + faces)) / 2)))
     m = o3d.geometry.TriangleMesh.create_sphere(radius=0.8, resolution=n)
     return Mesh(np.asarray(m.vertices, np.float64), np.asarray(m.triangles, np.int64))
 

@@ -94,6 +94,7 @@ class MeshSDF:
         self.scene.add_triangles(self.vertices.astype(np.float32), self.faces.astype(np.uint32))
         self._oriented = None
         self._normals = None
+        self._closed = False
 
     def query(self, points: np.ndarray):
         """``(n, 3)`` points -> closest points ``(n, 3)`` and inside ``(n,)`` bool."""
@@ -103,6 +104,8 @@ class MeshSDF:
         closest = hit["points"].numpy().astype(np.float64)
         if self.sign_used is None or self.sign_used == "winding":
             self._orient()
+        if self.sign_used is None and self._closed:
+            self.sign_used = "winding"     # a closed, coherent surface: no negative winding
         if self.sign_used is None:
             probe = points[:: max(1, len(points) // _PROBE)]
             w = meshsign.winding_number(self.vertices, self._oriented, probe)
@@ -129,7 +132,9 @@ class MeshSDF:
 
     def _orient(self):
         if self._oriented is None:
-            self._oriented = meshsign.oriented_outward(self.vertices, self.faces)
+            self._closed = meshsign.closed_coherent(self.faces)
+            self._oriented = (meshsign.outward_by_volume if self._closed
+                              else meshsign.oriented_outward)(self.vertices, self.faces)
             self._normals = meshsign.Pseudonormals(self.vertices, self._oriented)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:

@@ -14,7 +14,8 @@ number where that side is undefined, and the face orientation both rely on.
   outside one can be inside another).
 
 Both need faces oriented coherently and outwards: :func:`oriented_outward` turns each
-edge-connected patch so.
+edge-connected patch so; a closed, coherent surface (:func:`closed_coherent`, most
+generated meshes) only needs each shell's sign, from its volume (:func:`outward_by_volume`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,43 @@ def oriented_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
                              np.ascontiguousarray(coherent, dtype=np.int64),
                              np.ascontiguousarray(patch, dtype=np.int64).reshape(-1, 1))[0]
     return np.ascontiguousarray(out, dtype=np.int64)
+
+
+def closed_coherent(faces: np.ndarray) -> bool:
+    """Whether every edge joins exactly two faces that run along it in opposite directions:
+    a closed surface, oriented coherently (each shell inwards or outwards as a whole)."""
+    f = np.asarray(faces, dtype=np.int64)
+    if len(f) == 0:
+        return False
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    if np.any(a == b):
+        return False
+    n = np.int64(f.max() + 1)
+    fwd = np.sort(a * n + b)
+    if np.any(fwd[1:] == fwd[:-1]):          # an edge run the same way twice (or > 2 faces)
+        return False
+    return bool(np.array_equal(fwd, np.sort(b * n + a)))
+
+
+def outward_by_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The faces of a :func:`closed_coherent` mesh with every inward shell turned.
+
+    A closed, coherently oriented shell faces outwards exactly when its signed volume is
+    positive, so this replaces :func:`oriented_outward`'s per-patch visibility test there
+    (1.8 s of voxelize on a 1 M-face sphere, for the same answer). A shell is a connected
+    component of the faces' vertex graph.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    edges = np.concatenate([f[:, :2], f[:, 1:]])
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(v), len(v)))
+    shell = connected_components(graph, directed=False)[1][f[:, 0]]
+    det = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]]))
+    inward = np.bincount(shell, weights=det) < 0
+    out = f.copy()
+    turn = inward[shell]
+    out[turn] = out[turn][:, ::-1]
+    return np.ascontiguousarray(out)
 
 
 def longest_edges(vertices: np.ndarray, faces: np.ndarray, chunk: int = 1 << 18) -> np.ndarray:

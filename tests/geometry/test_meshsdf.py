@@ -157,3 +157,37 @@ def test_a_groove_between_touching_sheets_leaves_no_false_cavity():
     truth, _ = shapes.union_sdf(grid.centers() * scale + center, parts)
     clear = np.abs(truth) > 1.5 * grid.voxel * scale
     np.testing.assert_array_equal((sdf.reshape(-1) < 0)[clear], (truth < 0)[clear])
+
+
+def test_closed_coherent_surfaces_are_told_from_open_and_flipped_ones():
+    v, f = _sphere()
+    assert meshsign.closed_coherent(f)
+    assert meshsign.closed_coherent(f[:, ::-1])                 # inside out, still coherent
+    assert not meshsign.closed_coherent(f[1:])                  # a hole
+    flipped = f.copy()
+    flipped[:10] = flipped[:10, ::-1]
+    assert not meshsign.closed_coherent(flipped)                # a flipped patch
+    assert not meshsign.closed_coherent(np.vstack([f, f[:1]]))  # an edge with three faces
+
+
+def test_inward_shells_of_a_closed_mesh_are_turned_by_their_volume():
+    v, f = _sphere()
+    far = v + np.array([3.0, 0.0, 0.0])
+    both_v, both_f = np.vstack([v, far]), np.vstack([f, f[:, ::-1] + len(v)])
+    out = meshsign.outward_by_volume(both_v, both_f)
+    np.testing.assert_array_equal(out[:len(f)], f)             # outward already: untouched
+    np.testing.assert_array_equal(out[len(f):], f + len(v))     # inward: turned back
+
+
+def test_an_inside_out_closed_mesh_gets_the_same_sdf_without_the_winding_probe(monkeypatch):
+    v, f = _sphere()
+    ref, _ = meshsdf.signed_distance(v, f, GRID)
+    monkeypatch.setattr(meshsign, "winding_number",
+                        lambda *a, **k: pytest.fail("a closed, coherent mesh needs no probe"))
+    monkeypatch.setattr(meshsign, "oriented_outward",
+                        lambda *a, **k: pytest.fail("nor the per-patch orientation"))
+    sdf, used = meshsdf.signed_distance(v, f[:, ::-1], GRID)
+    assert used == "winding"
+    np.testing.assert_array_equal(sdf < 0, ref < 0)
+    band = np.abs(ref) < 2 * GRID.voxel      # exact there, to float32 closest points
+    np.testing.assert_allclose(sdf[band], ref[band], atol=1e-6)
