@@ -129,7 +129,8 @@ def _hull_mask(mask: np.ndarray) -> np.ndarray | None:
     eq = np.round(hull.equations, 9)
     X, Y, Z = mask.shape
     # facet a x + b y + c z + d <= 0:  z <= or >= (-d - a x - b y) / c  (sign of c)
-    return hullkernels.lattice_in_planes(np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
+    return hullkernels.lattice_in_hull(pts, np.ascontiguousarray(hull.simplices, np.int64),
+                                       np.ascontiguousarray(eq), X, Y, Z, _EPS, 1e-6)
 
 
 

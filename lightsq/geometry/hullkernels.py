@@ -1,6 +1,6 @@
 """Compiled kernels of the lattice hull (:mod:`lightsq.geometry.convexity`): the hull
-candidates of a part and, for every column ``(x, y)`` of its box, the z-range inside all
-facet planes. The convex split builds thousands of hulls; these loops replace array
+candidates of a part and, for every column ``(x, y)`` of its box, the z-range inside the
+hull. The convex split builds thousands of hulls; these loops replace array
 formulations with ``(X, Y, facets)`` and per-axis temporaries.
 """
 
@@ -14,7 +14,9 @@ from numba import njit
 
 @njit(cache=True)
 def lattice_in_planes(eq, X, Y, Z, eps, tol):
-    """``(X, Y, Z)`` bool: the lattice points of the box inside all planes ``eq``.
+    """``(X, Y, Z)`` bool: the lattice points of the box inside all planes ``eq`` (the
+    direct count, every column against every plane: the reference of
+    :func:`lattice_in_hull`).
 
     ``eq`` rows are ``(a, b, c, d)`` with ``a x + b y + c z + d <= 0`` inside (``tol``
     of slack). Column by column: each plane bounds ``z`` from above (``c > eps``) or below
@@ -36,6 +38,63 @@ def lattice_in_planes(eq, X, Y, Z, eps, tol):
             if empty:
                 continue
             for z in range(max(math.ceil(zlo - 1e-7), 0), min(math.floor(zhi + 1e-7), Z - 1) + 1):
+                out[x, y, z] = True
+    return out
+
+
+@njit(cache=True)
+def lattice_in_hull(points, simplices, eq, X, Y, Z, eps, tol):
+    """``(X, Y, Z)`` bool: the lattice points of the box inside a convex hull, as
+    :func:`lattice_in_planes` gives them, from the hull's triangles.
+
+    Over a column inside the hull's shadow, the lowest upper plane is that of the upper
+    facet whose shadow holds the column (the hull is convex), and the highest lower plane
+    that of the lower one; so each non-vertical facet bounds only the columns of its own
+    shadow, and the work is the shadows' area, not columns times facets. ``points`` are
+    the hull's (lattice) points, ``simplices`` its triangles and ``eq`` their planes, as
+    :func:`lattice_in_planes` takes them; the shadow tests are exact, since the vertices
+    and columns are integers. Columns under no upper or no lower facet are outside.
+    """
+    zhi = np.full((X, Y), np.inf)
+    zlo = np.full((X, Y), -np.inf)
+    for f in range(simplices.shape[0]):
+        a, b, c, d = eq[f, 0], eq[f, 1], eq[f, 2], eq[f, 3]
+        if not (c > eps or c < -eps):
+            continue                                   # vertical: bounds no column's z
+        i0, i1, i2 = simplices[f, 0], simplices[f, 1], simplices[f, 2]
+        x0, y0 = points[i0, 0], points[i0, 1]
+        x1, y1 = points[i1, 0], points[i1, 1]
+        x2, y2 = points[i2, 0], points[i2, 1]
+        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        if area == 0.0:
+            continue
+        xa = max(int(math.ceil(min(x0, min(x1, x2)))), 0)
+        xb = min(int(math.floor(max(x0, max(x1, x2)))), X - 1)
+        ya = max(int(math.ceil(min(y0, min(y1, y2)))), 0)
+        yb = min(int(math.floor(max(y0, max(y1, y2)))), Y - 1)
+        for x in range(xa, xb + 1):
+            for y in range(ya, yb + 1):
+                e0 = (x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)
+                e1 = (x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)
+                e2 = area - e0 - e1
+                if area > 0.0:
+                    if e0 < 0.0 or e1 < 0.0 or e2 < 0.0:
+                        continue
+                elif e0 > 0.0 or e1 > 0.0 or e2 > 0.0:
+                    continue
+                v = -(a / c) * x - (b / c) * y - (d - tol) / c
+                if c > eps:
+                    zhi[x, y] = min(zhi[x, y], v)
+                else:
+                    zlo[x, y] = max(zlo[x, y], v)
+    out = np.zeros((X, Y, Z), np.bool_)
+    for x in range(X):
+        for y in range(Y):
+            if zhi[x, y] == np.inf or zlo[x, y] == -np.inf:
+                continue
+            lo = max(math.ceil(max(zlo[x, y], 0.0) - 1e-7), 0)
+            hi = min(math.floor(min(zhi[x, y], Z - 1.0) + 1e-7), Z - 1)
+            for z in range(lo, hi + 1):
                 out[x, y, z] = True
     return out
 

@@ -58,19 +58,31 @@ def _two_nearest(points, E, LA, Rs, Ts, lo, hi):
     """The smallest and second-smallest radial distance at each point, and whose.
 
     Primitive ``k`` is evaluated only at points inside its grown bounding box
-    ``[lo[k], hi[k]]``; elsewhere its distance counts as ``+inf``.
+    ``[lo[k], hi[k]]``; elsewhere its distance counts as ``+inf``. A primitive whose
+    log-free lower bound (:func:`~lightsq.geometry.sqkernels.radial_bounds`, exponents up
+    to 2) already exceeds the second-smallest distance so far cannot change either, and
+    is skipped before the exact, logarithm-heavy distance: most of the pairs, where boxes
+    overlap far from the primitives' surfaces.
     """
     n, m = points.shape[0], E.shape[0]
     d1 = np.full(n, np.inf)
     d2 = np.full(n, np.inf)
     a1 = np.full(n, -1, np.int64)
     a2 = np.full(n, -1, np.int64)
+    inv_a = np.exp(-LA)
+    c_hi = 2.0 ** (0.5 * (E[:, 0] + E[:, 1]))
+    bounded = (E[:, 0] <= 2.0) & (E[:, 1] <= 2.0)
     for i in range(n):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
         for k in range(m):
             if (x < lo[k, 0] or x > hi[k, 0] or y < lo[k, 1] or y > hi[k, 1]
                     or z < lo[k, 2] or z > hi[k, 2]):
                 continue
+            if bounded[k] and d2[i] < np.inf:
+                below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
+                                                   0.25 * c_hi[k], c_hi[k], Rs[k], Ts[k])
+                if below - 1e-7 * (abs(below) + 1.0) > d2[i]:
+                    continue
             d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
             if d < d1[i]:
                 d2[i], a2[i] = d1[i], a1[i]

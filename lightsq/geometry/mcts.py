@@ -208,12 +208,14 @@ def _glue(lab: np.ndarray, cut: int, n: int, min_voxels: int) -> np.ndarray:
         return lab
     f0, f1 = lab[cut - 1], lab[cut]                    # the two faces of the cut
     B, C = f0.shape
+    is_small = np.zeros(n + 1, bool)
+    is_small[small] = True
     pairs = []
     for di in (-1, 0, 1):
         for dj in (-1, 0, 1):
             a = f0[max(di, 0):B + min(di, 0), max(dj, 0):C + min(dj, 0)]
             b = f1[max(-di, 0):B + min(-di, 0), max(-dj, 0):C + min(-dj, 0)]
-            ok = (a > 0) & (b > 0)
+            ok = (a > 0) & (b > 0) & (is_small[a] | is_small[b])   # the pairs used below
             pairs.append(np.stack([a[ok], b[ok]], 1))
     pairs = np.unique(np.concatenate(pairs), axis=0)
     target = np.arange(n + 1)

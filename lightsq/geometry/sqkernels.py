@@ -126,7 +126,7 @@ def radial_sdf_jacobian(points, e1, e2, log_a, R, t):
 
 
 @njit(cache=True, inline="always")
-def _radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t):
+def radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t):
     """Lower and upper bounds of the radial SDF at one world point, without logarithms.
 
     With ``q_i = |p_i| / a_i`` the radial SDF is ``|p| (1 - 1 / N(q))``, where ``N`` is
@@ -155,7 +155,7 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
 
     Returns their centres ``(m, 3)``, radial SDF ``(m,)`` and target values ``(m,)``
     (float64), in the box's C order, as the reference's gather-then-filter gives them.
-    Voxels whose cheap bounds (:func:`_radial_bounds`) put them clearly off the shell are
+    Voxels whose cheap bounds (:func:`radial_bounds`) put them clearly off the shell are
     skipped before the exact, logarithm-heavy distance: most of a box deep inside or
     beyond the primitive. The margin (``1e-7`` relative) dwarfs the rounding of either.
     """
@@ -177,7 +177,7 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
             for k in range(lo[2], hi[2]):
                 z = -1.0 + voxel * (k + 0.5)
                 if bounded:
-                    below, above = _radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t)
+                    below, above = radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t)
                     if above < -margin or below > margin:
                         continue
                 d = point_radial_sdf(x, y, z, e1, e2, log_a, R, t)

@@ -50,3 +50,23 @@ def test_hull_mask_holds_exactly_the_lattice_points_of_the_hull(seed):
     inside = np.all(grid @ hull.equations[:, :3].T + hull.equations[:, 3] <= 1e-6, axis=1)
     np.testing.assert_array_equal(_hull_mask(mask), inside.reshape(mask.shape))
 
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_lattice_of_a_hull_from_its_facet_shadows_equals_the_plane_by_plane_count(seed):
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(v) for v in rng.integers(3, 14, 3))
+    if seed % 3 == 0:      # a flat slab with sloped and vertical sides
+        mask = np.zeros(shape, bool)
+        mask[1:-1, :, : max(2, shape[2] // 2)] = True
+        mask[0, : shape[1] // 2] = True
+    else:
+        mask = rng.random(shape) < (0.1 if seed % 3 == 1 else 0.4)
+    pts = np.argwhere(mask).astype(float)
+    hull = ConvexHull(pts)
+    eq = np.ascontiguousarray(np.round(hull.equations, 9))
+    want = hullkernels.lattice_in_planes(eq, *shape, 1e-9, 1e-6)
+    got = hullkernels.lattice_in_hull(pts, np.ascontiguousarray(hull.simplices, np.int64), eq,
+                                      *shape, 1e-9, 1e-6)
+    np.testing.assert_array_equal(got, want)
+    assert want.sum() >= mask.sum()

@@ -59,3 +59,32 @@ def test_no_iterations_or_no_primitives_pass_through():
     same = refine_joint(start, sdf, GRID, JointConfig(iterations=0))
     np.testing.assert_array_equal(same[0].t, start[0].t)
     assert refine_joint([], sdf, GRID, JointConfig()) == []
+
+
+def test_the_two_nearest_distances_skip_no_primitive_that_matters():
+    # Bounds skip most (point, primitive) pairs; the two smallest distances and their
+    # owners must be those of evaluating every primitive whose box holds the point.
+    from scipy.spatial.transform import Rotation
+
+    from lightsq.geometry import superquadric as sq
+    from lightsq.geometry.joint import _Union
+
+    rng = np.random.default_rng(3)
+    states = [SQState(rng.uniform(0.1, 1.9, 2), np.log(rng.uniform(0.05, 0.4, 3)),
+                      Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.5, 0.5, 3))
+              for s in rng.integers(0, 10**6, 12)]
+    union = _Union(states, pad=0.3)
+    points = rng.uniform(-1, 1, (4000, 3))
+    d1, a1, d2, a2 = union.nearest(points)
+    full = np.full((len(points), len(states)), np.inf)
+    for k, s in enumerate(states):
+        held = np.all((points >= union.lo[k]) & (points <= union.hi[k]), axis=1)
+        full[held, k] = sq.radial_sdf(points[held], *s.params())
+    order = np.argsort(full, axis=1, kind="stable")
+    rows = np.arange(len(points))
+    np.testing.assert_allclose(d1, full[rows, order[:, 0]], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(d2, full[rows, order[:, 1]], rtol=1e-9, atol=1e-12)
+    found = np.isfinite(d2)
+    assert found.sum() > 1000                      # the boxes overlap: the test has teeth
+    np.testing.assert_array_equal(a1[np.isfinite(d1)], order[np.isfinite(d1), 0])
+    np.testing.assert_array_equal(a2[found], order[found, 1])

@@ -81,7 +81,7 @@ def test_shell_is_the_filtered_box(shape, width):
     np.testing.assert_allclose(phi, ref_phi[keep], rtol=1e-12, atol=1e-14)
 
 
-def test_radial_bounds_hold_for_every_exponent():
+def testradial_bounds_hold_for_every_exponent():
     rng = np.random.default_rng(7)
     skipped = 0
     for k in range(40):
@@ -93,7 +93,7 @@ def test_radial_bounds_hold_for_every_exponent():
         phi = sqkernels.radial_sdf(pts, e1, e2, log_a, R, t)
         c_hi = 2.0 ** (0.5 * (e1 + e2))
         for p, d in zip(pts, phi):
-            lo, hi = sqkernels._radial_bounds(p[0], p[1], p[2], e1, e2, np.exp(-log_a),
+            lo, hi = sqkernels.radial_bounds(p[0], p[1], p[2], e1, e2, np.exp(-log_a),
                                               0.25 * c_hi, c_hi, R, t)
             assert lo - 1e-12 <= d <= hi + 1e-12
             skipped += hi < -0.05 or lo > 0.05
