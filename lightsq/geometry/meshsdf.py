@@ -105,7 +105,9 @@ class MeshSDF:
         if self.sign_used is None or self.sign_used == "winding":
             self._orient()
         if self.sign_used is None and self._closed:
-            self.sign_used = "winding"     # a closed, coherent surface: no negative winding
+            # a closed, coherent surface has no negative winding (unless it cuts itself,
+            # which the probe would have sent to the ray vote past AMBIGUOUS_SHARE)
+            self.sign_used = "winding"
         if self.sign_used is None:
             probe = points[:: max(1, len(points) // _PROBE)]
             w = meshsign.winding_number(self.vertices, self._oriented, probe)

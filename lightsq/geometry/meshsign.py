@@ -62,14 +62,18 @@ def outward_by_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
     A closed, coherently oriented shell faces outwards exactly when its signed volume is
     positive, so this replaces :func:`oriented_outward`'s per-patch visibility test there
-    (1.8 s of voxelize on a 1 M-face sphere, for the same answer). A shell is a connected
-    component of the faces' vertex graph.
+    (1.8 s of voxelize on a 1 M-face sphere, for the same answer). A shell is a set of
+    faces connected through shared edges (two shells touching at a vertex stay two).
     """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
-    edges = np.concatenate([f[:, :2], f[:, 1:]])
-    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(v), len(v)))
-    shell = connected_components(graph, directed=False)[1][f[:, 0]]
+    m = len(f)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    key = np.minimum(a, b) * np.int64(len(v)) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")            # each edge twice (closed_coherent)
+    face = np.repeat(np.arange(m), 3)[order]
+    graph = coo_matrix((np.ones(m * 3 // 2), (face[0::2], face[1::2])), shape=(m, m))
+    shell = connected_components(graph, directed=False)[1]
     det = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]]))
     inward = np.bincount(shell, weights=det) < 0
     out = f.copy()

@@ -362,4 +362,11 @@ def revolution_rotation(vertices: np.ndarray, faces: np.ndarray, axis: np.ndarra
     best = int(np.argmax(np.round(share, 9)))
     if share[best] - share[0] < min_gain:
         best = 0
-    return nearest_to_input(_turn_about(R[:, k], float(angles[best])) @ R)
+    turned = _turn_about(R[:, k], float(angles[best])) @ R
+    # the other two columns reordered and signed to turn the input least; column k stays
+    # the axis (nearest_to_input alone could move the axis to a farther input axis)
+    keep = _SIGNED_PERMUTATIONS[_SIGNED_PERMUTATIONS[:, k, k] == 1.0]
+    cands = turned @ keep
+    ok = np.linalg.det(cands) > 0
+    trace = np.where(ok, np.round(np.trace(cands, axis1=1, axis2=2), 9), -np.inf)
+    return cands[int(np.argmax(trace))]

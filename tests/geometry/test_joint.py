@@ -70,7 +70,8 @@ def test_the_two_nearest_distances_skip_no_primitive_that_matters():
     from lightsq.geometry.joint import _Union
 
     rng = np.random.default_rng(3)
-    states = [SQState(rng.uniform(0.1, 1.9, 2), np.log(rng.uniform(0.05, 0.4, 3)),
+    # exponents past 2 too: the bounds do not hold there, and those are never skipped
+    states = [SQState(rng.uniform(0.1, 2.6, 2), np.log(rng.uniform(0.05, 0.4, 3)),
                       Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.5, 0.5, 3))
               for s in rng.integers(0, 10**6, 12)]
     union = _Union(states, pad=0.3)

@@ -179,6 +179,20 @@ def test_inward_shells_of_a_closed_mesh_are_turned_by_their_volume():
     np.testing.assert_array_equal(out[len(f):], f + len(v))     # inward: turned back
 
 
+def test_shells_touching_at_a_vertex_are_turned_apart():
+    # two tetrahedra sharing one vertex, the second inside out: every edge has two faces
+    # (closed, coherent), but one vertex joins the shells
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1],
+                  [-1, 0, 0], [0, -1, 0], [0, 0, -1]], float)
+    tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    other = np.array([[0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]])   # outward as given
+    f = np.vstack([tet, other[:, ::-1]])                           # ... and turned inward
+    assert meshsign.closed_coherent(f)
+    out = meshsign.outward_by_volume(v, f)
+    vol = np.einsum("ij,ij->i", v[out[:, 0]], np.cross(v[out[:, 1]], v[out[:, 2]]))
+    assert vol[:4].sum() > 0 and vol[4:].sum() > 0
+
+
 def test_an_inside_out_closed_mesh_gets_the_same_sdf_without_the_winding_probe(monkeypatch):
     v, f = _sphere()
     ref, _ = meshsdf.signed_distance(v, f, GRID)

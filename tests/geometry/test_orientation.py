@@ -140,12 +140,16 @@ def test_an_upright_shape_of_revolution_is_left_alone():
     np.testing.assert_array_equal(R, np.eye(3))
 
 
-@pytest.mark.parametrize("pose", [SPIN, TILT], ids=["spun", "tilted"])
+@pytest.mark.parametrize("pose", [SPIN, TILT, Rotation.from_euler("xyz", [-35, 50, 60], degrees=True).as_matrix()],
+                         ids=["spun", "tilted", "askew"])
 def test_a_snowman_is_turned_about_its_axis_to_square_its_hat(pose):
     v, f = _mesh(shapes.snowman(), pose, resolution=64)
     R, rule = orientation.min_box_rotation(v, f)
     assert rule == "axis"
-    assert abs(R.T @ (pose @ [0, 0, 1.0])).max() > 0.999       # its axis on an axis
+    axis = orientation.revolution_axis(v, f)
+    along = abs(R.T @ (pose @ [0, 0, 1.0]))
+    assert along.max() > 0.999                                  # its axis on an axis,
+    assert int(np.argmax(along)) == int(np.argmax(np.abs(axis)))  # the nearest one
     assert _snowman_hat_turn(R, pose) < 2.0                   # the hat square (0.5 deg steps)
     # with the turn about the axis off, the spun snowman keeps its hat where it was
     R_kept, _ = orientation.min_box_rotation(v, f, revolution_gain=1.0)

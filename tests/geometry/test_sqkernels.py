@@ -81,7 +81,7 @@ def test_shell_is_the_filtered_box(shape, width):
     np.testing.assert_allclose(phi, ref_phi[keep], rtol=1e-12, atol=1e-14)
 
 
-def testradial_bounds_hold_for_every_exponent():
+def test_radial_bounds_hold_for_every_exponent():
     rng = np.random.default_rng(7)
     skipped = 0
     for k in range(40):
