@@ -22,22 +22,35 @@ def lattice_in_planes(eq, X, Y, Z, eps, tol):
     of slack). Column by column: each plane bounds ``z`` from above (``c > eps``) or below
     (``c < -eps``), or, vertical, keeps or empties the whole column.
     """
-    out = np.zeros((X, Y, Z), np.bool_)
+    zlo = np.zeros((X, Y))
+    zhi = np.full((X, Y), Z - 1.0)
     for x in range(X):
         for y in range(Y):
-            zlo, zhi = 0.0, Z - 1.0
-            empty = False
             for f in range(eq.shape[0]):
                 a, b, c, d = eq[f, 0], eq[f, 1], eq[f, 2], eq[f, 3]
                 if c > eps:
-                    zhi = min(zhi, -(a / c) * x - (b / c) * y - (d - tol) / c)
+                    zhi[x, y] = min(zhi[x, y], -(a / c) * x - (b / c) * y - (d - tol) / c)
                 elif c < -eps:
-                    zlo = max(zlo, -(a / c) * x - (b / c) * y - (d - tol) / c)
+                    zlo[x, y] = max(zlo[x, y], -(a / c) * x - (b / c) * y - (d - tol) / c)
                 elif a * x + b * y + d > tol:
-                    empty = True
-            if empty:
+                    zhi[x, y] = -np.inf                # outside a vertical plane: empty
+                    break
+    return _fill_columns(zlo, zhi, Z)
+
+
+@njit(cache=True)
+def _fill_columns(zlo, zhi, Z):
+    """``(X, Y, Z)`` bool: each column's lattice points from ``zlo`` to ``zhi`` (clamped to
+    the box; none when ``zhi`` is ``-inf`` or ``zlo`` is ``+inf``)."""
+    X, Y = zlo.shape
+    out = np.zeros((X, Y, Z), np.bool_)
+    for x in range(X):
+        for y in range(Y):
+            if zhi[x, y] == -np.inf or zlo[x, y] == np.inf:
                 continue
-            for z in range(max(math.ceil(zlo - 1e-7), 0), min(math.floor(zhi + 1e-7), Z - 1) + 1):
+            lo = max(math.ceil(max(zlo[x, y], 0.0) - 1e-7), 0)
+            hi = min(math.floor(min(zhi[x, y], Z - 1.0) + 1e-7), Z - 1)
+            for z in range(lo, hi + 1):
                 out[x, y, z] = True
     return out
 
@@ -87,16 +100,11 @@ def lattice_in_hull(points, simplices, eq, X, Y, Z, eps, tol):
                     zhi[x, y] = min(zhi[x, y], v)
                 else:
                     zlo[x, y] = max(zlo[x, y], v)
-    out = np.zeros((X, Y, Z), np.bool_)
     for x in range(X):
         for y in range(Y):
-            if zhi[x, y] == np.inf or zlo[x, y] == -np.inf:
-                continue
-            lo = max(math.ceil(max(zlo[x, y], 0.0) - 1e-7), 0)
-            hi = min(math.floor(min(zhi[x, y], Z - 1.0) + 1e-7), Z - 1)
-            for z in range(lo, hi + 1):
-                out[x, y, z] = True
-    return out
+            if zhi[x, y] == np.inf or zlo[x, y] == -np.inf:   # under no upper or lower facet
+                zhi[x, y] = -np.inf
+    return _fill_columns(zlo, zhi, Z)
 
 
 @njit(cache=True)

@@ -70,8 +70,10 @@ def _two_nearest(points, E, LA, Rs, Ts, lo, hi):
     a1 = np.full(n, -1, np.int64)
     a2 = np.full(n, -1, np.int64)
     inv_a = np.exp(-LA)
-    c_hi = 2.0 ** (0.5 * (E[:, 0] + E[:, 1]))
-    bounded = (E[:, 0] <= 2.0) & (E[:, 1] <= 2.0)
+    c_lo, c_hi = np.empty(m), np.empty(m)
+    bounded = np.empty(m, np.bool_)
+    for k in range(m):
+        c_lo[k], c_hi[k], bounded[k] = sqkernels.bound_constants(E[k, 0], E[k, 1])
     for i in range(n):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
         for k in range(m):
@@ -80,7 +82,7 @@ def _two_nearest(points, E, LA, Rs, Ts, lo, hi):
                 continue
             if bounded[k] and d2[i] < np.inf:
                 below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
-                                                   0.25 * c_hi[k], c_hi[k], Rs[k], Ts[k])
+                                                   c_lo[k], c_hi[k], Rs[k], Ts[k])
                 if below - 1e-7 * (abs(below) + 1.0) > d2[i]:
                     continue
             d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])

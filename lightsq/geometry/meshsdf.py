@@ -134,9 +134,10 @@ class MeshSDF:
 
     def _orient(self):
         if self._oriented is None:
-            self._closed = meshsign.closed_coherent(self.faces)
-            self._oriented = (meshsign.outward_by_volume if self._closed
-                              else meshsign.oriented_outward)(self.vertices, self.faces)
+            shells = meshsign.closed_shells(self.faces)
+            self._closed = shells is not None
+            self._oriented = (meshsign.outward_by_volume(self.vertices, self.faces, shells)
+                              if self._closed else meshsign.oriented_outward(self.vertices, self.faces))
             self._normals = meshsign.Pseudonormals(self.vertices, self._oriented)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ number where that side is undefined, and the face orientation both rely on.
   outside one can be inside another).
 
 Both need faces oriented coherently and outwards: :func:`oriented_outward` turns each
-edge-connected patch so; a closed, coherent surface (:func:`closed_coherent`, most
+edge-connected patch so; a closed, coherent surface (:func:`closed_shells`, most
 generated meshes) only needs each shell's sign, from its volume (:func:`outward_by_volume`).
 """
 
@@ -41,43 +41,51 @@ def oriented_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(out, dtype=np.int64)
 
 
-def closed_coherent(faces: np.ndarray) -> bool:
-    """Whether every edge joins exactly two faces that run along it in opposite directions:
-    a closed surface, oriented coherently (each shell inwards or outwards as a whole)."""
+def closed_shells(faces: np.ndarray) -> np.ndarray | None:
+    """The shell of each face of a closed, coherently oriented surface, or None.
+
+    Closed and coherent: every edge joins exactly two faces that run along it in opposite
+    directions (each shell then faces inwards or outwards as a whole). A shell is a set of
+    faces joined through shared edges (two shells touching at a vertex stay two). One sort
+    of the undirected edges answers both.
+
+    Returns
+    -------
+    (m,) int or None
+        Shell labels 0..k-1, or None when the surface is open, incoherent or non-manifold.
+    """
     f = np.asarray(faces, dtype=np.int64)
     if len(f) == 0:
-        return False
+        return None
     a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
     if np.any(a == b):
-        return False
-    n = np.int64(f.max() + 1)
-    fwd = np.sort(a * n + b)
-    if np.any(fwd[1:] == fwd[:-1]):          # an edge run the same way twice (or > 2 faces)
-        return False
-    return bool(np.array_equal(fwd, np.sort(b * n + a)))
+        return None
+    key = np.minimum(a, b) * np.int64(f.max() + 1) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    key, forward = key[order], (a < b)[order]
+    # each undirected edge exactly twice, once in each direction
+    if (not np.array_equal(key[0::2], key[1::2]) or np.any(key[2::2] == key[1:-1:2])
+            or np.any(forward[0::2] == forward[1::2])):
+        return None
+    face = np.repeat(np.arange(len(f)), 3)[order]
+    graph = coo_matrix((np.ones(len(face) // 2), (face[0::2], face[1::2])), shape=(len(f),) * 2)
+    return connected_components(graph, directed=False)[1]
 
 
-def outward_by_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """The faces of a :func:`closed_coherent` mesh with every inward shell turned.
+def outward_by_volume(vertices: np.ndarray, faces: np.ndarray, shells: np.ndarray) -> np.ndarray:
+    """The faces of a closed, coherent mesh with every inward shell turned.
 
     A closed, coherently oriented shell faces outwards exactly when its signed volume is
     positive, so this replaces :func:`oriented_outward`'s per-patch visibility test there
-    (1.8 s of voxelize on a 1 M-face sphere, for the same answer). A shell is a set of
-    faces connected through shared edges (two shells touching at a vertex stay two).
+    (1.8 s of voxelize on a 1 M-face sphere, for the same answer). ``shells``: the faces'
+    shells (:func:`closed_shells`).
     """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
-    m = len(f)
-    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
-    key = np.minimum(a, b) * np.int64(len(v)) + np.maximum(a, b)
-    order = np.argsort(key, kind="stable")            # each edge twice (closed_coherent)
-    face = np.repeat(np.arange(m), 3)[order]
-    graph = coo_matrix((np.ones(m * 3 // 2), (face[0::2], face[1::2])), shape=(m, m))
-    shell = connected_components(graph, directed=False)[1]
     det = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]]))
-    inward = np.bincount(shell, weights=det) < 0
+    inward = np.bincount(shells, weights=det) < 0
     out = f.copy()
-    turn = inward[shell]
+    turn = inward[shells]
     out[turn] = out[turn][:, ::-1]
     return np.ascontiguousarray(out)
 

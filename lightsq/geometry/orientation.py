@@ -27,6 +27,8 @@ import itertools
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
+from . import superquadric as sq
+
 #: The 48 signed permutation matrices, in a fixed order (ties go to the first).
 _SIGNED_PERMUTATIONS = np.array([
     np.eye(3)[:, list(perm)] * np.array(signs)
@@ -48,7 +50,12 @@ def nearest_to_input(R: np.ndarray) -> np.ndarray:
         A rotation (determinant +1) with the same axes up to order and sign, of largest
         trace; exact ties go to the first signed permutation in a fixed order.
     """
-    cands = np.asarray(R, dtype=np.float64) @ _SIGNED_PERMUTATIONS  # (48, 3, 3)
+    return _least_turning(R, _SIGNED_PERMUTATIONS)
+
+
+def _least_turning(R: np.ndarray, perms: np.ndarray) -> np.ndarray:
+    """Of ``R @ P`` for the signed permutations ``perms``, the rotation of largest trace."""
+    cands = np.asarray(R, dtype=np.float64) @ perms
     ok = np.linalg.det(cands) > 0
     trace = np.where(ok, np.round(np.trace(cands, axis1=1, axis2=2), 9), -np.inf)
     return cands[int(np.argmax(trace))]
@@ -67,13 +74,7 @@ def pca_axes(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     (3, 3) float64
         Columns: the eigenvectors of the area-weighted covariance of the face centroids.
     """
-    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    c = tri.mean(axis=1)
-    w = area / max(area.sum(), 1e-300)
-    d = c - w @ c
-    _, vecs = np.linalg.eigh((d * w[:, None]).T @ d)
-    return vecs[:, ::-1]
+    return _moments(*_face_frame(vertices, faces))[1][:, ::-1]
 
 
 def surface_alignment(vertices: np.ndarray, faces: np.ndarray, R: np.ndarray) -> float:
@@ -269,9 +270,16 @@ def _face_frame(vertices: np.ndarray, faces: np.ndarray):
     return tri, area, w @ tri.mean(axis=1)
 
 
-def surface_samples(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int) -> np.ndarray:
-    """``n`` points uniform on the surface (by area), from a seeded generator, ``(n, 3)``."""
-    tri, area, _ = _face_frame(vertices, faces)
+def _moments(tri: np.ndarray, area: np.ndarray, centre: np.ndarray):
+    """Eigenvalues (ascending) and eigenvectors of the area-weighted covariance of the
+    face centroids."""
+    w = area / max(area.sum(), 1e-300)
+    d = tri.mean(axis=1) - centre
+    return np.linalg.eigh((d * w[:, None]).T @ d)
+
+
+def _surface_samples(tri: np.ndarray, area: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """``n`` points uniform on the triangles (by area), from a seeded generator, ``(n, 3)``."""
     rng = np.random.default_rng(seed)
     idx = rng.choice(len(tri), size=n, p=area / max(area.sum(), 1e-300))
     r1, r2 = rng.random(n), rng.random(n)
@@ -281,10 +289,9 @@ def surface_samples(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int) 
         + t[:, 2] * (s * r2)[:, None]
 
 
-def _turn_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues)."""
-    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+def _turn(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` about the unit vector ``axis``."""
+    return sq.rotation_from_increment(np.eye(3), np.asarray(axis, dtype=np.float64) * angle)
 
 
 def revolution_axis(vertices: np.ndarray, faces: np.ndarray, tie: float = 0.1,
@@ -308,9 +315,7 @@ def revolution_axis(vertices: np.ndarray, faces: np.ndarray, tie: float = 0.1,
         Unit axis, signed towards the input axis it is nearest.
     """
     tri, area, centre = _face_frame(vertices, faces)
-    w = area / max(area.sum(), 1e-300)
-    d = tri.mean(axis=1) - centre
-    vals, vecs = np.linalg.eigh((d * w[:, None]).T @ d)
+    vals, vecs = _moments(tri, area, centre)
     scale = max(vals.max(), 1e-300)
     cand = [k for k in range(3)
             if abs(vals[(k + 1) % 3] - vals[(k + 2) % 3]) <= tie * max(vals[(k + 1) % 3], vals[(k + 2) % 3])
@@ -318,11 +323,11 @@ def revolution_axis(vertices: np.ndarray, faces: np.ndarray, tie: float = 0.1,
     if len(cand) != 1:
         return None
     u = vecs[:, cand[0]]
-    a = surface_samples(vertices, faces, samples, 0)
-    tree = cKDTree(surface_samples(vertices, faces, samples, 1))
+    a = _surface_samples(tri, area, samples, 0)
+    tree = cKDTree(_surface_samples(tri, area, samples, 1))
     base = max(float(tree.query(a)[0].mean()), 1e-300)
     for angle in (np.pi / 4, np.pi / 3):
-        turned = (a - centre) @ _turn_about(u, angle).T + centre
+        turned = (a - centre) @ _turn(u, angle).T + centre
         if float(tree.query(turned)[0].mean()) > max_ratio * base:
             return None
     k = int(np.argmax(np.abs(u)))
@@ -351,22 +356,18 @@ def revolution_rotation(vertices: np.ndarray, faces: np.ndarray, axis: np.ndarra
     if np.degrees(np.arcsin(min(sin, 1.0))) <= upright:
         R = np.eye(3)
     else:
-        R = _turn_about(cross / sin, float(np.arctan2(sin, e @ axis)))
+        R = _turn(cross / sin, float(np.arctan2(sin, e @ axis)))
     tri, area, _ = _face_frame(vertices, faces)
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     angles = np.arange(steps) * (0.5 * np.pi / steps)
     cos = np.cos(np.radians(flat))
-    share = np.array([area[np.abs(n @ (_turn_about(R[:, k], a) @ R)).max(axis=1) > cos].sum()
+    share = np.array([area[np.abs(n @ (_turn(R[:, k], a) @ R)).max(axis=1) > cos].sum()
                       for a in angles]) / max(area.sum(), 1e-300)
     best = int(np.argmax(np.round(share, 9)))
     if share[best] - share[0] < min_gain:
         best = 0
-    turned = _turn_about(R[:, k], float(angles[best])) @ R
+    turned = _turn(R[:, k], float(angles[best])) @ R
     # the other two columns reordered and signed to turn the input least; column k stays
     # the axis (nearest_to_input alone could move the axis to a farther input axis)
-    keep = _SIGNED_PERMUTATIONS[_SIGNED_PERMUTATIONS[:, k, k] == 1.0]
-    cands = turned @ keep
-    ok = np.linalg.det(cands) > 0
-    trace = np.where(ok, np.round(np.trace(cands, axis1=1, axis2=2), 9), -np.inf)
-    return cands[int(np.argmax(trace))]
+    return _least_turning(turned, _SIGNED_PERMUTATIONS[_SIGNED_PERMUTATIONS[:, k, k] == 1.0])

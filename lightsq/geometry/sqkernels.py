@@ -126,6 +126,14 @@ def radial_sdf_jacobian(points, e1, e2, log_a, R, t):
 
 
 @njit(cache=True, inline="always")
+def bound_constants(e1, e2):
+    """``(c_lo, c_hi, bounded)`` of :func:`radial_bounds` for these exponents; ``bounded``:
+    whether the bounds hold (both exponents up to 2: the norms are p-norms, ``p >= 1``)."""
+    c_hi = 2.0 ** (0.5 * (e1 + e2))
+    return 0.25 * c_hi, c_hi, e1 <= 2.0 and e2 <= 2.0
+
+
+@njit(cache=True, inline="always")
 def radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t):
     """Lower and upper bounds of the radial SDF at one world point, without logarithms.
 
@@ -165,9 +173,7 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
     phi = np.empty(cap)
     vals = np.empty(cap)
     inv_a = np.exp(-log_a)
-    c_hi = 2.0 ** (0.5 * (e1 + e2))
-    c_lo = 0.25 * c_hi
-    bounded = e1 <= 2.0 and e2 <= 2.0          # the norms are p-norms with p >= 1
+    c_lo, c_hi, bounded = bound_constants(e1, e2)
     margin = width * (1.0 + 1e-7) + 1e-12
     m = 0
     for i in range(lo[0], hi[0]):

@@ -161,20 +161,20 @@ def test_a_groove_between_touching_sheets_leaves_no_false_cavity():
 
 def test_closed_coherent_surfaces_are_told_from_open_and_flipped_ones():
     v, f = _sphere()
-    assert meshsign.closed_coherent(f)
-    assert meshsign.closed_coherent(f[:, ::-1])                 # inside out, still coherent
-    assert not meshsign.closed_coherent(f[1:])                  # a hole
+    assert meshsign.closed_shells(f) is not None
+    assert meshsign.closed_shells(f[:, ::-1]) is not None       # inside out, still coherent
+    assert meshsign.closed_shells(f[1:]) is None                # a hole
     flipped = f.copy()
     flipped[:10] = flipped[:10, ::-1]
-    assert not meshsign.closed_coherent(flipped)                # a flipped patch
-    assert not meshsign.closed_coherent(np.vstack([f, f[:1]]))  # an edge with three faces
+    assert meshsign.closed_shells(flipped) is None              # a flipped patch
+    assert meshsign.closed_shells(np.vstack([f, f[:1]])) is None  # an edge with three faces
 
 
 def test_inward_shells_of_a_closed_mesh_are_turned_by_their_volume():
     v, f = _sphere()
     far = v + np.array([3.0, 0.0, 0.0])
     both_v, both_f = np.vstack([v, far]), np.vstack([f, f[:, ::-1] + len(v)])
-    out = meshsign.outward_by_volume(both_v, both_f)
+    out = meshsign.outward_by_volume(both_v, both_f, meshsign.closed_shells(both_f))
     np.testing.assert_array_equal(out[:len(f)], f)             # outward already: untouched
     np.testing.assert_array_equal(out[len(f):], f + len(v))     # inward: turned back
 
@@ -187,8 +187,9 @@ def test_shells_touching_at_a_vertex_are_turned_apart():
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     other = np.array([[0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]])   # outward as given
     f = np.vstack([tet, other[:, ::-1]])                           # ... and turned inward
-    assert meshsign.closed_coherent(f)
-    out = meshsign.outward_by_volume(v, f)
+    shells = meshsign.closed_shells(f)
+    assert shells is not None and len(np.unique(shells)) == 2
+    out = meshsign.outward_by_volume(v, f, shells)
     vol = np.einsum("ij,ij->i", v[out[:, 0]], np.cross(v[out[:, 1]], v[out[:, 2]]))
     assert vol[:4].sum() > 0 and vol[4:].sum() > 0
 
