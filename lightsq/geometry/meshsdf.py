@@ -1,20 +1,20 @@
 """Signed distance of a triangle mesh on the grid (§3.1, Eq. 1-2).
 
-Exact distances are computed only in a band of voxels around the surface; beyond it the
-distance is that to the closest surface point of the nearest band voxel (a Euclidean
-feature transform), improved by a few sweeps in which each voxel takes a neighbour's
-closest point when that one is closer (closest-point propagation). Beyond the band the
-distance is an upper bound, within ~1.5 voxels of the exact one at worst and 0.01 voxel
-on average on real meshes, so any truncation to the band is exact; it costs a distance
-transform instead of 10^6 queries against the triangles, of which those deep inside a
+Exact distances are computed only in a band of voxels around the surface; beyond it
+raster sweeps carry the band's closest surface points outwards, each voxel taking a
+neighbour's closest point when that one is closer (closest-point propagation). Beyond the
+band the distance is an upper bound, within ~1.5 voxels of the exact one at worst and a
+few hundredths of a voxel on average, so any truncation to the band is exact; it costs a
+few sweeps over the grid instead of 10^6 queries against the triangles, of which those deep inside a
 round shape are the slowest (every triangle is nearly equally far). The band is found
 without any query: the surface is sampled densely enough that every point of it is
 within half a voxel of a sample, and the sampled voxels are dilated.
 
 Inside/outside is decided in the band, then carried to the voxels beyond: a connected
-region of them that the surface does not cross takes the side most of its nearest band
-voxels are on; where they disagree (the region leaks through a hole in the surface) each
-voxel takes its nearest band voxel's side. The tests (:mod:`lightsq.geometry.meshsign`):
+region of them that the surface does not cross (nor a hole a few voxels across: the
+regions are those beyond a thicker, sealing band) takes the side most of the band voxels
+its closest points came from are on; where they disagree (the region leaks through a
+larger hole) each voxel takes the side of its own. The tests (:mod:`lightsq.geometry.meshsign`):
 
 * ``"winding"``: the side of the closest point by its angle-weighted pseudonormal (free
   once the closest point is known, exact on a closed surface), on faces oriented
@@ -30,6 +30,8 @@ voxel takes its nearest band voxel's side. The tests (:mod:`lightsq.geometry.mes
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import open3d as o3d
@@ -190,21 +192,57 @@ def surface_voxels(vertices, faces, spacing, voxel, resolution):
     return band
 
 
-def surface_band(vertices: np.ndarray, faces: np.ndarray, grid: Grid, width: int) -> np.ndarray:
-    """Voxels that may lie within ``width`` voxels of the surface, ``(r, r, r)`` bool.
+def surface_band(vertices: np.ndarray, faces: np.ndarray, grid: Grid, width: int,
+                 seal: int = 0):
+    """Voxels that may lie within ``width`` voxels of the surface, ``(r, r, r)`` bool; with
+    ``seal``, also the sampled voxels dilated by a ``(2 seal + 1)^3`` cube.
 
-    Every surface point is within ``V / 2`` of a sample (:func:`surface_voxels`), so in
-    a sampled voxel or a neighbour of one; dilating the sampled voxels by ``width + 1``
-    (a cube) then covers every voxel centre closer than ``width`` voxels to the surface.
+    Every surface point is within ``V / 2`` of a sample (:func:`surface_voxels`), and the
+    sample lies in its voxel's cube, so a voxel centre within ``width`` of the surface is
+    within ``width + 1/2`` of the cube of a sampled voxel. The centre at integer offset
+    ``o`` from a cube is ``sqrt(sum max(0, |o_k| - 1/2)^2)`` voxels from it: the band is
+    the sampled voxels dilated by the offsets where that is at most ``width + 1/2`` (123
+    offsets for ``width = 2``, against the 343 of a ``7^3`` cube that also covers them).
     """
     hit = surface_voxels(np.ascontiguousarray(vertices, dtype=np.float64),
                          np.ascontiguousarray(faces, dtype=np.int64), 0.5 * grid.voxel,
                          grid.voxel, grid.resolution)
-    return ndimage.binary_dilation(hit, np.ones((3, 3, 3), bool), iterations=width + 1)
+    r = max(width + 1, seal)
+    o = np.arange(-r, r + 1)
+    off = np.stack(np.meshgrid(o, o, o, indexing="ij"), axis=-1).reshape(-1, 3)
+    near = np.sum(np.maximum(np.abs(off) - 0.5, 0.0) ** 2, axis=1) <= (width + 0.5) ** 2
+    cube = np.abs(off).max(axis=1) <= seal
+    keep = near | cube
+    band, sealed = _stamp(hit, np.ascontiguousarray(off[keep], dtype=np.int64), near[keep],
+                          cube[keep])
+    return (band, sealed) if seal else band
+
+
+@njit(cache=True)
+def _stamp(hit, offsets, first, second):
+    """``hit`` dilated by the integer ``offsets (k, 3)`` flagged in ``first``, and by
+    those flagged in ``second`` (two structuring elements in one pass), bool."""
+    X, Y, Z = hit.shape
+    a_out = np.zeros(hit.shape, np.bool_)
+    b_out = np.zeros(hit.shape, np.bool_)
+    for i in range(X):
+        for j in range(Y):
+            for k in range(Z):
+                if not hit[i, j, k]:
+                    continue
+                for n in range(offsets.shape[0]):
+                    a, b, c = i + offsets[n, 0], j + offsets[n, 1], k + offsets[n, 2]
+                    if 0 <= a < X and 0 <= b < Y and 0 <= c < Z:
+                        if first[n]:
+                            a_out[a, b, c] = True
+                        if second[n]:
+                            b_out[a, b, c] = True
+    return a_out, b_out
 
 
 def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: str = "auto",
-                    band: int = 2, sign_rays: int = 3, seed: int = 0, passes: int = 4):
+                    band: int = 2, sign_rays: int = 3, seed: int = 0, passes: int = 2,
+                    seal: int = 3):
     """Full SDF of a mesh (already in the normalized frame) at the voxel centres.
 
     Parameters
@@ -220,7 +258,14 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     sign_rays : int
         Rays per voxel for ``sign="rays"``.
     passes : int
-        Neighbour passes of the closest-point propagation beyond the band.
+        At most this many forward and backward sweep pairs of the closest-point
+        propagation beyond the band (:func:`_propagate`).
+    seal : int
+        The regions that vote on their side are those beyond the sampled voxels dilated
+        by a ``(2 seal + 1)^3`` cube: it closes holes up to ~``2 seal`` voxels across, so
+        the region inside a holed surface stays apart from the outside (with the band
+        alone, 2,740 voxels of a holed development mesh took the wrong side, against 160).
+        Voxels between the band and that cube take the side their closest point came from.
 
     Returns
     -------
@@ -229,7 +274,7 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         ``"winding"`` or ``"rays"``: the test that decided (``sign="auto"`` chooses).
     """
     sdf_at = MeshSDF(vertices, faces, sign, sign_rays, seed)
-    near = surface_band(sdf_at.vertices, sdf_at.faces, grid, band)
+    near, sealed = surface_band(sdf_at.vertices, sdf_at.faces, grid, band, seal)
     idx = np.argwhere(near)
     cps = np.zeros(grid.shape + (3,))
     inside = np.zeros(grid.shape, dtype=bool)
@@ -241,14 +286,13 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     cps[near], inside[near] = closest, side
     if not near.all():
         far = ~near
-        nearest = _nearest_of(far)
-        inside[far] = _far_side(far, inside[nearest])
-        cps[far] = cps[nearest]
-        _refine_far(cps, far, grid.voxel, passes)
+        source = _propagate(cps, inside, near, grid.voxel, passes)
+        inside[far] = source[far]
+        beyond = ~sealed
+        inside[beyond] = _far_side(beyond, source[beyond])
     if sdf_at.sign_used == "winding":
         _settle_cavities(inside, sdf_at, grid)
-    dist = np.linalg.norm(grid.centers().reshape(grid.shape + (3,)) - cps, axis=3)
-    return np.where(inside, -dist, dist).astype(np.float32), sdf_at.sign_used
+    return _signed(cps, inside, grid.voxel), sdf_at.sign_used
 
 
 def _settle_cavities(inside: np.ndarray, sdf_at: "MeshSDF", grid: Grid) -> None:
@@ -277,68 +321,107 @@ def _settle_cavities(inside: np.ndarray, sdf_at: "MeshSDF", grid: Grid) -> None:
         inside[tuple(idx[w > 0.5].T)] = True
 
 
-@njit(cache=True)
-def _refine_far(cps, far, voxel, passes):
-    """Closest-point propagation: each far voxel takes the closest of its own and its six
-    neighbours' surface points, ``passes`` sweeps (in place on ``cps (r, r, r, 3)``).
+#: Neighbour offsets that precede a voxel in C order (the forward sweep's); the backward
+#: sweep takes their negatives.
+_BEFORE = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+                    if (a, b, c) < (0, 0, 0)], dtype=np.int64)
 
-    The nearest band voxel's closest point is not always the voxel's own (across a
-    medial axis, around a bend); a neighbour's is a real surface point too, so the
-    distance only falls, and stays an upper bound of the exact one.
+
+def _propagate(cps, inside, near, voxel, passes):
+    """Closest points of the voxels beyond the band, and the side each one came from.
+
+    Raster sweeps of closest-point propagation (after Danielsson's vector distance
+    transform): a forward sweep in C order lets each voxel beyond the band take a
+    preceding 26-neighbour's surface point when that one is closer than its own, a
+    backward sweep the following neighbours'; ``passes`` pairs of sweeps at most, fewer
+    when one changes nothing (on a sphere at 40^3, one pair leaves the far distances 0.016
+    voxels long on average, two 0.009, four the same; a distance transform to the nearest
+    band voxel and four 6-neighbour sweeps left 0.011). Every point taken is a real surface point, so the distance
+    is an upper bound of the exact one, and within a few hundredths of a voxel of it on
+    average. Fills ``cps (r, r, r, 3)`` beyond ``near`` in place; returns, per voxel,
+    the side (``inside``) of the band voxel whose closest point it took.
     """
-    X, Y, Z = far.shape
+    source = inside.copy()
+    _sweeps(cps, source, np.ascontiguousarray(near), voxel, passes, _BEFORE)
+    return source
+
+
+@njit(cache=True)
+def _sweeps(cps, source, near, voxel, passes, before):
+    X, Y, Z = near.shape
+    best = np.full(near.shape, np.inf)
+    for i in range(X):
+        for j in range(Y):
+            for k in range(Z):
+                if near[i, j, k]:
+                    best[i, j, k] = 0.0   # a band voxel keeps its exact closest point
+    n = before.shape[0]
     for _ in range(passes):
-        for i in range(X):
-            x = -1.0 + voxel * (i + 0.5)
-            for j in range(Y):
-                y = -1.0 + voxel * (j + 0.5)
-                for k in range(Z):
-                    if not far[i, j, k]:
-                        continue
-                    z = -1.0 + voxel * (k + 0.5)
-                    best = ((x - cps[i, j, k, 0]) ** 2 + (y - cps[i, j, k, 1]) ** 2
-                            + (z - cps[i, j, k, 2]) ** 2)
-                    for n in range(6):
-                        a, b, c = i, j, k
-                        if n == 0:
-                            a -= 1
-                        elif n == 1:
-                            a += 1
-                        elif n == 2:
-                            b -= 1
-                        elif n == 3:
-                            b += 1
-                        elif n == 4:
-                            c -= 1
-                        else:
-                            c += 1
-                        if a < 0 or a >= X or b < 0 or b >= Y or c < 0 or c >= Z:
+        changed = False
+        for sweep in range(2):
+            sgn = 1 if sweep == 0 else -1   # forward: the preceding neighbours
+            for ii in range(X):
+                i = ii if sweep == 0 else X - 1 - ii
+                x = -1.0 + voxel * (i + 0.5)
+                for jj in range(Y):
+                    j = jj if sweep == 0 else Y - 1 - jj
+                    y = -1.0 + voxel * (j + 0.5)
+                    for kk in range(Z):
+                        k = kk if sweep == 0 else Z - 1 - kk
+                        if near[i, j, k]:
                             continue
-                        d = ((x - cps[a, b, c, 0]) ** 2 + (y - cps[a, b, c, 1]) ** 2
-                             + (z - cps[a, b, c, 2]) ** 2)
-                        if d < best:
-                            best = d
-                            cps[i, j, k, 0] = cps[a, b, c, 0]
-                            cps[i, j, k, 1] = cps[a, b, c, 1]
-                            cps[i, j, k, 2] = cps[a, b, c, 2]
+                        z = -1.0 + voxel * (k + 0.5)
+                        d = best[i, j, k]
+                        for m in range(n):
+                            a = i + sgn * before[m, 0]
+                            b = j + sgn * before[m, 1]
+                            c = k + sgn * before[m, 2]
+                            if a < 0 or a >= X or b < 0 or b >= Y or c < 0 or c >= Z:
+                                continue
+                            if best[a, b, c] == np.inf:
+                                continue
+                            e = ((x - cps[a, b, c, 0]) ** 2 + (y - cps[a, b, c, 1]) ** 2
+                                 + (z - cps[a, b, c, 2]) ** 2)
+                            if e < d:
+                                d = e
+                                cps[i, j, k, 0] = cps[a, b, c, 0]
+                                cps[i, j, k, 1] = cps[a, b, c, 1]
+                                cps[i, j, k, 2] = cps[a, b, c, 2]
+                                source[i, j, k] = source[a, b, c]
+                                changed = True
+                        best[i, j, k] = d
+        if not changed:
+            break
 
 
-def _nearest_of(far: np.ndarray) -> tuple:
-    """Index arrays of the nearest voxel outside ``far`` for each voxel of ``far``."""
-    nearest = ndimage.distance_transform_edt(far, return_distances=False, return_indices=True)
-    return tuple(nearest[d][far] for d in range(3))
+@njit(cache=True)
+def _signed(cps, inside, voxel):
+    """``(r, r, r)`` float32: the distance of each voxel centre to its closest point,
+    negative inside."""
+    X, Y, Z = inside.shape
+    out = np.empty((X, Y, Z), np.float32)
+    for i in range(X):
+        x = -1.0 + voxel * (i + 0.5)
+        for j in range(Y):
+            y = -1.0 + voxel * (j + 0.5)
+            for k in range(Z):
+                z = -1.0 + voxel * (k + 0.5)
+                d = math.sqrt((x - cps[i, j, k, 0]) ** 2 + (y - cps[i, j, k, 1]) ** 2
+                              + (z - cps[i, j, k, 2]) ** 2)
+                out[i, j, k] = -d if inside[i, j, k] else d
+    return out
 
 
-def _far_side(far: np.ndarray, nearest_inside: np.ndarray, decisive: float = 0.9) -> np.ndarray:
-    """Side of each far voxel from its nearest band voxel's side ``nearest_inside``.
+def _far_side(far: np.ndarray, source: np.ndarray, decisive: float = 0.9) -> np.ndarray:
+    """Side of each far voxel from the side ``source`` of the band voxel its closest
+    point came from.
 
     A far region the surface encloses takes its majority side (a stray band vote cannot
-    poke a spike into it); a region whose nearest band voxels disagree by more than
-    ``1 - decisive`` leaks through a hole, and each voxel keeps its nearest band voxel's
-    side.
+    poke a spike into it); a region whose sources disagree by more than ``1 - decisive``
+    leaks through a hole, and each voxel keeps its source's side.
     """
     labels, n = ndimage.label(far)
     lab = labels[far]
-    share = (np.bincount(lab, weights=nearest_inside, minlength=n + 1)
+    share = (np.bincount(lab, weights=source, minlength=n + 1)
              / np.maximum(np.bincount(lab, minlength=n + 1), 1))[lab]
-    return np.where(share >= decisive, True, np.where(share <= 1 - decisive, False, nearest_inside))
+    return np.where(share >= decisive, True, np.where(share <= 1 - decisive, False, source))
