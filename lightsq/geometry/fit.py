@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import sqkernels
+from . import fitkernels, sqkernels
 from . import superquadric as sq
 from .grid import Grid
 
@@ -146,18 +146,6 @@ def _settle_ties(d: np.ndarray, vals: np.ndarray, vecs: np.ndarray, tol: float =
     return vecs
 
 
-def _weights(res, target, sigma2, cfg: FitConfig):
-    """Eq. (5): ``P / ([target < 0] C (1 - w)/w + P)``; exterior voxels get weight 1."""
-    p = np.exp(-0.5 * res * res / sigma2)
-    if cfg.normalized_pdf:
-        p = p / np.sqrt(2.0 * np.pi * sigma2)
-    decay = cfg.C * (1.0 - cfg.w) / cfg.w
-    lam = np.ones_like(res)
-    ins = target < 0
-    lam[ins] = p[ins] / (decay + p[ins])
-    return lam
-
-
 class Field:
     """The target SDF sampled on a grid, with box queries."""
 
@@ -198,55 +186,14 @@ def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
     whether to accept it.
     """
     V = field.grid.voxel
-    lo_log, hi_log = np.log(cfg.min_scale * V), np.log(cfg.max_scale)
-    state = init.copy()
-    state.log_a = np.clip(state.log_a, lo_log, hi_log)
-    n = max(cfg.n_iter, 1)
-    sigma2 = None
-    for it in range(n):
-        # Geometric anneal of the fit truncation, reaching tau_end at 2/3 of the iterations.
-        frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
-        tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
-        pts, phi, vals = field.shell(state, cfg.band * tau, cfg.band * tau + V)
-        if len(pts) < 11:
-            break
-        target = np.clip(vals, -tau, tau)
-        res = np.clip(phi, -tau, tau) - target
-        if sigma2 is None:
-            sigma2 = max(float(np.mean(res * res)), tau * tau)
-        lam = _weights(res, target, sigma2, cfg)
-        mu = 1e-2
-        for _ in range(cfg.lm_steps):
-            state, mu, phi, moved = _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log)
-            if not moved:
-                break
-        res = np.clip(phi, -tau, tau) - target
-        # Closed-form sigma^2 with the tau^2 floor (Appendix).
-        sigma2 = max(float(np.sum(lam * res * res) / max(np.sum(lam), 1e-12)), tau * tau)
-    return state
+    sdf = field.sdf if field.sdf.flags.c_contiguous else np.ascontiguousarray(field.sdf)
+    eps, log_a, R, t = fitkernels.fit_loop(
+        sdf, V, field.grid.resolution, *_as_floats(init.eps, init.log_a, init.R, init.t),
+        int(cfg.n_iter), int(cfg.lm_steps), float(cfg.tau_start), float(cfg.tau_end),
+        float(cfg.band), float(np.log(cfg.min_scale * V)), float(np.log(cfg.max_scale)),
+        float(cfg.w), float(cfg.C), bool(cfg.normalized_pdf))
+    return SQState(eps, log_a, R, t)
 
 
-def _lm_step(state, pts, phi, target, lam, tau, mu, lo_log, hi_log, tries: int = 4):
-    """One damped Gauss-Newton step on the clamped residual; Jacobian rows only in-band.
-
-    Returns the new state, the damping, the new state's ``phi`` and whether it moved.
-    """
-    res = np.clip(phi, -tau, tau) - target
-    cost0 = float(np.sum(lam * res * res))
-    H, g, rows = sqkernels.normal_equations(pts, *state.kernel_args(), phi, res, lam, tau)
-    if rows < 11:
-        return state, mu, phi, False
-    diag = np.diag(H).copy()
-    diag[diag <= 0] = 1e-12
-    for _ in range(tries):
-        try:
-            d = -np.linalg.solve(H + mu * np.diag(diag), g)
-        except np.linalg.LinAlgError:
-            mu *= 10.0
-            continue
-        cand = state.stepped(d, lo_log, hi_log)
-        phi1, cost1 = sqkernels.clamped_cost(pts, *cand.kernel_args(), target, lam, tau)
-        if cost1 < cost0:
-            return cand, max(mu / 3.0, 1e-6), phi1, True
-        mu *= 4.0
-    return state, mu, phi, False
+def _as_floats(*arrays):
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
