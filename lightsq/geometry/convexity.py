@@ -38,9 +38,8 @@ Speed: for the lattice hull Qhull gets only the voxels that are extreme on every
 line through them along the axes and the diagonals (every hull vertex is one;
 typically tens of points); the lattice points
 inside the hull are counted column by column from the facet planes; ``h`` is an exact
-distance transform of the part's box for small boxes (:mod:`lightsq.geometry.edt`), and
-otherwise a k-d tree query of a deficit sub-lattice refined at full resolution around its
-farthest points (:func:`_max_distance`). ``h_s`` wraps all the part's surface points (thousands) and finds
+distance transform of the part's box (:mod:`lightsq.geometry.edt`,
+:func:`_max_distance`). ``h_s`` wraps all the part's surface points (thousands) and finds
 the deepest by bounds (:func:`_surface_depth`). :class:`PartHull` splits the work so that
 a search can rank cuts by the cheap ``k R_v`` before paying for ``h`` and ``h_s``.
 
@@ -60,7 +59,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from . import edt, hullkernels
-from .voxelparts import boundary, box_slices, crop, cut_faces
+from .voxelparts import box_slices, crop, cut_faces
 
 _K_RV = 0.3           # CoACD's weight of the volume term
 _CUT_BAND = 2         # voxels next to a cut face that the surface term does not measure
@@ -178,7 +177,7 @@ def _surface_depth(mask: np.ndarray, offsets: np.ndarray, cut: np.ndarray | None
     return best
 
 
-def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
+def concavity_terms(part, *, voxel: float = 0.02,
                     surface: np.ndarray | None = None,
                     interior: np.ndarray | None = None) -> ConcavityTerms:
     """The volume, Hausdorff and surface terms of a part's concavity.
@@ -188,8 +187,6 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
     part : (X, Y, Z) bool mask, or (n, 3) int voxel indices
     voxel : float
         Voxel edge ``V`` in normalized units (``Grid.voxel``; 0.02 on the paper's 100^3 grid).
-    max_queries : int
-        At most this many deficit lattice points are queried for ``h``.
     surface : (X, Y, Z, 3) float, optional
         :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape on the part's grid; gives the surface term
         ``h_s`` (0 without it).
@@ -204,10 +201,10 @@ def concavity_terms(part, *, voxel: float = 0.02, max_queries: int = 2048,
     lo, mask = crop(part)
     if interior is not None:
         interior = np.asarray(interior, bool)
-    return PartHull(mask, voxel, surface, lo=lo, interior=interior).terms(max_queries)
+    return PartHull(mask, voxel, surface, lo=lo, interior=interior).terms()
 
 
-def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int = 2048,
+def concavity(part, *, voxel: float = 0.02, k: float = _K_RV,
               surface: np.ndarray | None = None, interior: np.ndarray | None = None) -> float:
     """Concavity ``max(h, h_s, k R_v)`` of a voxel part (CoACD's Eq. 4, computed digitally).
 
@@ -218,8 +215,6 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         Voxel edge ``V`` in normalized units.
     k : float
         Weight of the volume term (CoACD: 0.3).
-    max_queries : int
-        Budget of deficit points queried for the Hausdorff term.
     surface : (X, Y, Z, 3) float, optional
         :func:`~lightsq.geometry.voxelparts.surface_offsets` of the shape; without it ``h_s`` is 0.
     interior : (X, Y, Z) bool, optional
@@ -231,7 +226,7 @@ def concavity(part, *, voxel: float = 0.02, k: float = _K_RV, max_queries: int =
         A length in normalized units; 0 for a digitised convex body and for degenerate
         (tiny, linear, non-axis-coplanar) parts.
     """
-    return concavity_terms(part, voxel=voxel, max_queries=max_queries, surface=surface,
+    return concavity_terms(part, voxel=voxel, surface=surface,
                            interior=interior).value(k)
 
 
@@ -262,7 +257,7 @@ class PartHull:
                  lo=(0, 0, 0), interior: np.ndarray | None = None):
         self.voxel = voxel
         self.n = n = int(mask.sum())
-        self.n_hull, self._mask, self._deficit, self._nd_raw = n, None, None, 0
+        self.n_hull, self._mask, self._deficit = n, None, None
         self._terms: ConcavityTerms | None = None
         self._surface = None
         flat = [ax for ax in range(3) if mask.shape[ax] == 1]
@@ -279,10 +274,9 @@ class PartHull:
             self._surface = (part, surface[box_slices(lo, part.shape)], lo, interior)
         hull |= mask                      # guards against round-off at hull vertices
         deficit = hull & ~mask
-        nd_raw = int(deficit.sum())
         self.n_hull = int(hull.sum()) // scale
-        if nd_raw:
-            self._mask, self._deficit, self._nd_raw = mask, deficit, nd_raw
+        if deficit.any():
+            self._mask, self._deficit = mask, deficit
 
     @property
     def n_deficit(self) -> int:
@@ -298,12 +292,12 @@ class PartHull:
         """``k R_v``, a lower bound of the concavity that needs no distance query."""
         return k * self.rv
 
-    def terms(self, max_queries: int = 2048) -> ConcavityTerms:
+    def terms(self) -> ConcavityTerms:
         """All terms, computing ``h`` and ``h_s`` on first call."""
         if self._terms is None:
             h = hs = 0.0
             if self._deficit is not None:
-                h = _max_distance(self._mask, self._deficit, self._nd_raw, max_queries) * self.voxel
+                h = _max_distance(self._mask, self._deficit) * self.voxel
             if self._surface is not None:
                 part, offsets, lo, interior = self._surface
                 cut = None if interior is None else cut_faces(lo, part, interior)
@@ -314,32 +308,9 @@ class PartHull:
         return self._terms
 
 
-def _max_distance(mask: np.ndarray, deficit: np.ndarray, nd: int, max_queries: int,
-                  refine: int = 3) -> float:
-    """Largest distance (voxels) from a deficit point to the part.
-
-    Exact (Euclidean distance transform of the box) when the box has at most
-    ``16 * max_queries`` voxels. Otherwise the deficit is queried on a sub-lattice of stride
-    ``s`` (about ``max_queries`` points) against a k-d tree of the part's boundary voxels, and
-    then at full resolution within ``s / 2 + 1`` of the ``refine`` farthest sub-lattice points; the
-    distance is 1-Lipschitz, so this finds the maximum up to the rare case of a far region
-    that the sub-lattice missed.
-    """
-    if mask.size <= 16 * max_queries:
-        return math.sqrt(edt.squared_edt(mask)[deficit].max())
-    tree = cKDTree(np.argwhere(boundary(mask)))
-    stride = max(1, int(np.ceil((nd / max_queries) ** (1.0 / 3.0))))
-    didx = np.argwhere(deficit[::stride, ::stride, ::stride]) * stride
-    if len(didx) == 0:                          # a thin deficit missed by the sub-lattice
-        didx = np.argwhere(deficit)[:: stride ** 3]
-    dist, _ = tree.query(didx, k=1)
-    best = float(dist.max())
-    if stride > 1:
-        w = stride // 2 + 1                     # a point's nearest sub-lattice point is this close
-        for c in didx[np.argsort(-dist, kind="stable")[:refine]]:
-            lo = np.maximum(c - w, 0)
-            box = deficit[lo[0]:c[0] + w + 1, lo[1]:c[1] + w + 1, lo[2]:c[2] + w + 1]
-            near = np.argwhere(box) + lo
-            if len(near):
-                best = max(best, float(tree.query(near, k=1)[0].max()))
-    return best
+def _max_distance(mask: np.ndarray, deficit: np.ndarray) -> float:
+    """Largest distance (voxels) from a deficit point to the part: exact, from the
+    Euclidean distance transform of the part's box (:mod:`lightsq.geometry.edt`; on a
+    243k-voxel box 3.5 times faster than a k-d tree query of a deficit sub-lattice,
+    which was only nearly exact)."""
+    return math.sqrt(edt.squared_edt(mask)[deficit].max())

@@ -46,6 +46,7 @@ from scipy import ndimage
 
 from ..progress import report
 from .convexity import PartHull
+from .cutkernels import cut_pieces
 from .voxelparts import box_slices
 from .grid import Grid
 from .slices import Plane
@@ -134,19 +135,16 @@ class _Parts:
         cut = p.index - lo[p.axis]
         out = None
         if 0 < cut < mask.shape[p.axis] and self.size(key) >= 2 * self.min_voxels:
-            m = np.moveaxis(mask, p.axis, 0)
-            lab = np.zeros(m.shape, np.int32)
-            neg, nn = ndimage.label(m[:cut], structure=_FULL)
-            pos, npos = ndimage.label(m[cut:], structure=_FULL)
-            lab[:cut], lab[cut:] = neg, np.where(pos > 0, pos + nn, 0)
-            lab = _glue(lab, cut, nn + npos, self.min_voxels)
-            boxes = ndimage.find_objects(lab)
-            pieces = [(box, lab[box] == i + 1) for i, box in enumerate(boxes) if box is not None]
-            if len(pieces) >= 2 and all(int(pm.sum()) >= self.min_voxels for _, pm in pieces):
+            lab, size, box = cut_pieces(np.ascontiguousarray(np.moveaxis(mask, p.axis, 0)), cut,
+                                        self.min_voxels)
+            live = np.flatnonzero(size)
+            if len(live) >= 2 and size[live].min() >= self.min_voxels:
                 keys = []
-                for box, pm in pieces:
-                    off = [b.start for b in box[1:]]
-                    off.insert(p.axis, box[0].start)          # undo the moveaxis
+                for i in live:
+                    b = box[i]
+                    pm = lab[b[0]:b[3], b[1]:b[4], b[2]:b[5]] == i
+                    off = [int(v) for v in b[1:3]]
+                    off.insert(p.axis, int(b[0]))                # undo the moveaxis
                     keys.append(self.add([o + q for o, q in zip(lo, off)],
                                          np.moveaxis(pm, 0, p.axis)))
                 out = tuple(sorted(keys))
@@ -188,44 +186,6 @@ class _Parts:
             done.append((self._local(self.split(key, j), True), npc, big, j))
             done.sort()
         return done[:m]
-
-
-def _glue(lab: np.ndarray, cut: int, n: int, min_voxels: int) -> np.ndarray:
-    """Merge pieces under ``min_voxels`` into their largest neighbour across the cut.
-
-    Parameters
-    ----------
-    lab : (a, b, c) int32
-        Piece labels 1..n (0 outside), the cut between rows ``cut - 1`` and ``cut`` of axis 0.
-
-    Returns
-    -------
-    (a, b, c) int32, labels 1..n with merged labels emptied (holes in the numbering).
-    """
-    size = np.bincount(lab.ravel(), minlength=n + 1)
-    small = [t for t in range(1, n + 1) if size[t] < min_voxels]
-    if not small:
-        return lab
-    f0, f1 = lab[cut - 1], lab[cut]                    # the two faces of the cut
-    B, C = f0.shape
-    is_small = np.zeros(n + 1, bool)
-    is_small[small] = True
-    pairs = []
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            a = f0[max(di, 0):B + min(di, 0), max(dj, 0):C + min(dj, 0)]
-            b = f1[max(-di, 0):B + min(-di, 0), max(-dj, 0):C + min(-dj, 0)]
-            ok = (a > 0) & (b > 0) & (is_small[a] | is_small[b])   # the pairs used below
-            pairs.append(np.stack([a[ok], b[ok]], 1))
-    pairs = np.unique(np.concatenate(pairs), axis=0)
-    target = np.arange(n + 1)
-    for t in small:
-        nb = np.concatenate([pairs[pairs[:, 0] == t, 1], pairs[pairs[:, 1] == t, 0]])
-        if len(nb):
-            target[t] = max(nb.tolist(), key=lambda q: (size[q], -q))
-    for _ in range(int(np.log2(n + 1)) + 1):             # follow chains of small pieces
-        target = target[target]
-    return target[lab].astype(np.int32)
 
 
 class _Search:

@@ -3,8 +3,8 @@ import pytest
 from scipy import ndimage
 
 from lightsq import shapes
-from lightsq.geometry.convexity import concavity, concavity_terms
-from lightsq.geometry.voxelparts import surface_offsets
+from lightsq.geometry.convexity import PartHull, _hull_mask, concavity, concavity_terms
+from lightsq.geometry.voxelparts import crop, surface_offsets
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.mcts import convex_split, greedy_split, single_part
 from lightsq.geometry.slices import Plane, saliency_planes
@@ -95,6 +95,18 @@ def test_concavity_of_an_l_is_above_threshold():
     plate = np.zeros((20, 1, 12), bool)
     plate[2:18, 0, 1:11] = True
     assert concavity(plate) == 0.0
+
+
+def test_hausdorff_term_is_exact_on_a_large_part():
+    # a box of 60 x 50 x 40 voxels: the farthest hull lattice point by scipy's transform
+    rng = np.random.default_rng(3)
+    part = ndimage.uniform_filter(rng.random((60, 50, 40)), 7) > 0.5
+    part = ndimage.label(part, structure=np.ones((3, 3, 3)))[0] == 1
+    _, m = crop(part)
+    deficit = (_hull_mask(m) | m) & ~m
+    want = ndimage.distance_transform_edt(~m)[deficit].max()
+    assert concavity_terms(part, voxel=0.02).hausdorff == pytest.approx(want * 0.02, rel=1e-12)
+    assert m.size > 100_000 and PartHull(m, 0.02).n_deficit == deficit.sum()
 
 
 @pytest.mark.parametrize("part", [

@@ -1,0 +1,180 @@
+"""The pieces a plane cuts a voxel part into, in one compiled pass (the convex split's
+inner step, :meth:`lightsq.geometry.mcts._Parts.split`).
+
+:func:`cut_pieces` labels the 26-connected components on each side of the cut, glues
+the pieces under ``min_voxels`` to their largest neighbour across it, and returns each
+piece's size and bounding box: what two ``ndimage.label`` calls, a gluing pass and
+``ndimage.find_objects`` gave, with the same numbering (components in the raster order
+of their first voxels, the near side's first), for a fraction of the time on the
+thousands of small parts a search cuts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+@njit(cache=True, inline="always")
+def _root(parent, x):
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit(cache=True)
+def _label(m, cut):
+    """Components of ``m`` (26-connected, none joined across rows ``cut - 1 | cut`` of
+    axis 0), numbered 1..n by the raster order of their first voxels; ``(labels, n)``.
+
+    By runs: each line along the last axis is cut into runs of voxels, and a run joins
+    the runs of the four preceding lines (``(i, j-1)``, ``(i-1, j-1..j+1)``) that it
+    touches, diagonals included (a union-find over runs, far fewer than voxels). Row
+    ``cut`` does not look at row ``cut - 1``.
+    """
+    X, Y, Z = m.shape
+    cap = X * Y * ((Z + 1) // 2) + 1
+    r0 = np.empty(cap, np.int64)
+    r1 = np.empty(cap, np.int64)
+    first = np.zeros(X * Y + 1, np.int64)       # runs of line l: first[l] .. first[l+1]
+    n_runs = 0
+    for i in range(X):
+        for j in range(Y):
+            first[i * Y + j] = n_runs
+            k = 0
+            while k < Z:
+                if m[i, j, k]:
+                    s = k
+                    while k < Z and m[i, j, k]:
+                        k += 1
+                    r0[n_runs], r1[n_runs] = s, k
+                    n_runs += 1
+                else:
+                    k += 1
+    first[X * Y] = n_runs
+    parent = np.arange(n_runs)
+    for i in range(X):
+        for j in range(Y):
+            for r in range(first[i * Y + j], first[i * Y + j + 1]):
+                for d in range(4):
+                    if d == 0:
+                        a, b = i, j - 1
+                    else:
+                        a, b = i - 1, j + d - 2
+                    if a < 0 or b < 0 or b >= Y or (a < cut) != (i < cut):
+                        continue
+                    line = a * Y + b
+                    for q in range(first[line], first[line + 1]):
+                        if r0[q] > r1[r]:
+                            break
+                        if r1[q] < r0[r]:
+                            continue
+                        x, y = _root(parent, r), _root(parent, q)
+                        if x != y:
+                            parent[max(x, y)] = min(x, y)
+    labels = np.zeros((X, Y, Z), np.int32)
+    name = np.zeros(n_runs, np.int32)
+    n = 0
+    for i in range(X):
+        for j in range(Y):
+            for r in range(first[i * Y + j], first[i * Y + j + 1]):
+                root = _root(parent, r)
+                if name[root] == 0:
+                    n += 1
+                    name[root] = n
+                for k in range(r0[r], r1[r]):
+                    labels[i, j, k] = name[root]
+    return labels, n
+
+
+@njit(cache=True)
+def _glue_targets(labels, n, cut, min_voxels):
+    """Where each label goes (``target[l]``): a piece under ``min_voxels`` to its
+    largest neighbour across the cut (ties: the lower label), followed along chains of
+    small pieces; the others to themselves."""
+    X, Y, Z = labels.shape
+    size = np.zeros(n + 1, np.int64)
+    for i in range(X):
+        for j in range(Y):
+            for k in range(Z):
+                size[labels[i, j, k]] += 1
+    target = np.arange(n + 1)
+    small = np.zeros(n + 1, np.bool_)
+    any_small = False
+    for t in range(1, n + 1):
+        if size[t] < min_voxels:
+            small[t] = True
+            any_small = True
+    if not any_small:
+        return target, size
+    for j in range(Y):
+        for k in range(Z):
+            a = labels[cut - 1, j, k]
+            if a == 0:
+                continue
+            for dj in range(-1, 2):
+                for dk in range(-1, 2):
+                    jj, kk = j - dj, k - dk
+                    if jj < 0 or jj >= Y or kk < 0 or kk >= Z:
+                        continue
+                    b = labels[cut, jj, kk]
+                    if b == 0:
+                        continue
+                    for s, q in ((a, b), (b, a)):
+                        if not small[s]:
+                            continue
+                        cur = target[s]
+                        if cur == s or size[q] > size[cur] or (size[q] == size[cur] and q < cur):
+                            target[s] = q
+    for _ in range(int(math.log2(n + 1)) + 1):
+        target = target[target]
+    return target, size
+
+
+@njit(cache=True)
+def cut_pieces(m, cut, min_voxels):
+    """The pieces of part ``m`` cut between rows ``cut - 1`` and ``cut`` of axis 0.
+
+    Parameters
+    ----------
+    m : (X, Y, Z) bool
+    cut : int, ``0 < cut < X``
+    min_voxels : int
+        Pieces under this are glued to their largest neighbour across the cut.
+
+    Returns
+    -------
+    labels : (X, Y, Z) int32
+        Piece labels 1..n (0 outside); glued labels are left empty.
+    size : (n + 1,) int64
+        Voxels per label after gluing (0 for glued ones; entry 0 unused).
+    box : (n + 1, 6) int64
+        ``(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)`` per label, ``hi`` exclusive.
+    """
+    labels, n = _label(m, cut)
+    target, _ = _glue_targets(labels, n, cut, min_voxels)
+    X, Y, Z = m.shape
+    size = np.zeros(n + 1, np.int64)
+    box = np.empty((n + 1, 6), np.int64)
+    box[:, :3] = np.iinfo(np.int64).max
+    box[:, 3:] = -1
+    glued = False
+    for t in range(1, n + 1):
+        if target[t] != t:
+            glued = True
+    for i in range(X):
+        for j in range(Y):
+            for k in range(Z):
+                l = labels[i, j, k]
+                if l == 0:
+                    continue
+                if glued:
+                    l = target[l]
+                    labels[i, j, k] = l
+                size[l] += 1
+                box[l, 0], box[l, 3] = min(box[l, 0], i), max(box[l, 3], i + 1)
+                box[l, 1], box[l, 4] = min(box[l, 1], j), max(box[l, 4], j + 1)
+                box[l, 2], box[l, 5] = min(box[l, 2], k), max(box[l, 5], k + 1)
+    return labels, size, box
