@@ -54,43 +54,54 @@ class JointConfig:
 
 
 @njit(cache=True)
-def _two_nearest(points, E, LA, Rs, Ts, lo, hi):
+def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi):
     """The smallest and second-smallest radial distance at each point, and whose.
 
-    Primitive ``k`` is evaluated only at points inside its grown bounding box
-    ``[lo[k], hi[k]]``; elsewhere its distance counts as ``+inf``. A primitive whose
-    log-free lower bound (:func:`~lightsq.geometry.sqkernels.radial_bounds`, exponents up
-    to 2) already exceeds the second-smallest distance so far cannot change either, and
-    is skipped before the exact, logarithm-heavy distance: most of the pairs, where boxes
-    overlap far from the primitives' surfaces.
+    ``points`` are voxel centres, ``at`` the grid's map from voxel to point index (-1: not
+    a point). Primitive ``k`` is evaluated only at points inside its grown bounding box
+    ``[lo[k], hi[k]]``, found through the map from the box's voxel range; elsewhere its
+    distance counts as ``+inf``. Every point sees the primitives in index order, so ties
+    go to the lower index. A primitive whose log-free lower bound
+    (:func:`~lightsq.geometry.sqkernels.radial_bounds`, exponents up to 2) already
+    exceeds the second-smallest distance so far cannot change either, and is skipped
+    before the exact, logarithm-heavy distance: most of the pairs, where boxes overlap far
+    from the primitives' surfaces.
     """
     n, m = points.shape[0], E.shape[0]
+    res = at.shape[0]
     d1 = np.full(n, np.inf)
     d2 = np.full(n, np.inf)
     a1 = np.full(n, -1, np.int64)
     a2 = np.full(n, -1, np.int64)
     inv_a = np.exp(-LA)
-    c_lo, c_hi = np.empty(m), np.empty(m)
-    bounded = np.empty(m, np.bool_)
     for k in range(m):
-        c_lo[k], c_hi[k], bounded[k] = sqkernels.bound_constants(E[k, 0], E[k, 1])
-    for i in range(n):
-        x, y, z = points[i, 0], points[i, 1], points[i, 2]
-        for k in range(m):
-            if (x < lo[k, 0] or x > hi[k, 0] or y < lo[k, 1] or y > hi[k, 1]
-                    or z < lo[k, 2] or z > hi[k, 2]):
-                continue
-            if bounded[k] and d2[i] < np.inf:
-                below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
-                                                   c_lo[k], c_hi[k], Rs[k], Ts[k])
-                if below - 1e-7 * (abs(below) + 1.0) > d2[i]:
-                    continue
-            d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
-            if d < d1[i]:
-                d2[i], a2[i] = d1[i], a1[i]
-                d1[i], a1[i] = d, k
-            elif d < d2[i]:
-                d2[i], a2[i] = d, k
+        c_lo, c_hi, bounded = sqkernels.bound_constants(E[k, 0], E[k, 1])
+        first = np.empty(3, np.int64)
+        last = np.empty(3, np.int64)
+        for d in range(3):   # a voxel range holding every centre in the box, and one more
+            first[d] = max(int(math.floor((lo[k, d] + 1.0) / voxel - 0.5)) - 1, 0)
+            last[d] = min(int(math.ceil((hi[k, d] + 1.0) / voxel - 0.5)) + 1, res - 1)
+        for gi in range(first[0], last[0] + 1):
+            for gj in range(first[1], last[1] + 1):
+                for gk in range(first[2], last[2] + 1):
+                    i = at[gi, gj, gk]
+                    if i < 0:
+                        continue
+                    x, y, z = points[i, 0], points[i, 1], points[i, 2]
+                    if (x < lo[k, 0] or x > hi[k, 0] or y < lo[k, 1] or y > hi[k, 1]
+                            or z < lo[k, 2] or z > hi[k, 2]):
+                        continue
+                    if bounded and d2[i] < np.inf:
+                        below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
+                                                           c_lo, c_hi, Rs[k], Ts[k])
+                        if below - 1e-7 * (abs(below) + 1.0) > d2[i]:
+                            continue
+                    d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
+                    if d < d1[i]:
+                        d2[i], a2[i] = d1[i], a1[i]
+                        d1[i], a1[i] = d, k
+                    elif d < d2[i]:
+                        d2[i], a2[i] = d, k
     return d1, a1, d2, a2
 
 
@@ -107,8 +118,20 @@ class _Union:
         self.lo = np.array([b[0] for b in boxes], dtype=np.float64)
         self.hi = np.array([b[1] for b in boxes], dtype=np.float64)
 
-    def nearest(self, points):
-        return _two_nearest(points, self.E, self.LA, self.Rs, self.Ts, self.lo, self.hi)
+    def nearest(self, voxels: "_Voxels"):
+        return _two_nearest(voxels.points, voxels.at, voxels.voxel, self.E, self.LA, self.Rs,
+                            self.Ts, self.lo, self.hi)
+
+
+class _Voxels:
+    """The residual voxels: centres ``points (n, 3)`` and the grid's map ``at`` from voxel
+    to point index (-1 elsewhere)."""
+
+    def __init__(self, idx: np.ndarray, grid: Grid):
+        self.points = grid.point_of(idx)
+        self.at = np.full(grid.shape, -1, np.int64)
+        self.at[tuple(idx.T)] = np.arange(len(idx))
+        self.voxel = grid.voxel
 
 
 def _foreign(parts, structural, idx, d1, a1):
@@ -181,10 +204,11 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     sdf = np.asarray(sdf, dtype=np.float64)
     reach = cfg.band * cfg.tau_start * V
     idx = np.argwhere(sdf < reach)          # the interior and an outer band
-    points = grid.point_of(idx)
+    voxels = _Voxels(idx, grid)
+    points = voxels.points
     values = sdf[tuple(idx.T)]
     states = [s.copy() for s in states]
-    d1, a1, _, _ = _Union(states, V).nearest(points)
+    d1, a1, _, _ = _Union(states, V).nearest(voxels)
     foreign = _foreign(parts, structural, idx, d1, a1)
     frozen = [not cfg.move_structural and bool(structural and structural[k])
               for k in range(len(states))]
@@ -196,15 +220,17 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
         target = np.clip(values, -tau, tau)
         union = _Union(states, cfg.band * tau + V)
-        d1, a1, d2, a2 = union.nearest(points)
+        d1, a1, d2, a2 = union.nearest(voxels)
         cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
+        own, second = _groups(a1, len(states)), _groups(a2, len(states))
         steps = [None if frozen[k] else
-                 _step_system(states[k], points, d1, a1, d2, a2, target, tau, lam, k, foreign)
+                 _step_system(states[k], points, d1, d2, own[k], second[k], target, tau, lam,
+                              None if foreign is None else foreign(k))
                  for k in range(len(states))]
         for _ in range(4):
             trial = [s if sys is None else s.stepped(_solve(sys, mu), lo_log, hi_log)
                      for s, sys in zip(states, steps)]
-            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(points)
+            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels)
             if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
                 states, mu = trial, max(mu / 3.0, 1e-6)
                 break
@@ -212,23 +238,35 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     return states
 
 
-def _step_system(state, points, d1, a1, d2, a2, target, tau, lam, k, foreign=None):
-    """Gauss-Newton system ``(H, g)`` of primitive ``k``'s residuals, or None."""
-    fit = (a1 == k) & (np.abs(d1) < tau)
-    over = (a2 == k) & (d2 < 0.0)
-    mine = None if foreign is None else foreign(k)
+def _groups(owner: np.ndarray, m: int) -> list[np.ndarray]:
+    """The points of each primitive ``0..m-1`` by ``owner`` (-1: none), in ascending order."""
+    order = np.argsort(owner, kind="stable")
+    ends = np.cumsum(np.bincount(owner + 1, minlength=m + 1))
+    return np.split(order, ends[:-1])[1:]
+
+
+def _step_system(state, points, d1, d2, own, second, target, tau, lam, mine=None):
+    """Gauss-Newton system ``(H, g)`` of one primitive's residuals, or None.
+
+    ``own``: the points it is nearest at, ``second``: those it is second nearest at (both
+    ascending); ``mine``: where it must not newly cover (:func:`_foreign`), or None.
+    """
+    fit = own[np.abs(d1[own]) < tau]
+    over = second[d2[second] < 0.0]
+    phi2 = d2[over]
     if mine is not None:
-        cross = (a1 == k) & (d1 < 0.0) & mine
-        over = over | cross
-        d2 = np.where(cross, d1, d2)
-    if np.count_nonzero(fit) + np.count_nonzero(over) < 11:
+        cross = own[(d1[own] < 0.0) & mine[own]]
+        if len(cross):
+            over, phi2 = np.concatenate([over, cross]), np.concatenate([phi2, d1[cross]])
+            order = np.argsort(over, kind="stable")
+            over, phi2 = over[order], phi2[order]
+    if len(fit) + len(over) < 11:
         return None
     args = state.kernel_args()
     res = np.clip(d1[fit], -tau, tau) - target[fit]
     H, g, _ = sqkernels.normal_equations(points[fit], *args, d1[fit], res,
                                          np.ones(len(res)), tau)
-    if over.any():
-        phi2 = d2[over]
+    if len(over):
         H2, g2, _ = sqkernels.normal_equations(points[over], *args, phi2, phi2,
                                                np.full(len(phi2), lam), np.inf)
         H, g = H + H2, g + g2

@@ -67,7 +67,7 @@ def test_the_two_nearest_distances_skip_no_primitive_that_matters():
     from scipy.spatial.transform import Rotation
 
     from lightsq.geometry import superquadric as sq
-    from lightsq.geometry.joint import _Union
+    from lightsq.geometry.joint import _Union, _Voxels
 
     rng = np.random.default_rng(3)
     # exponents past 2 too: the bounds do not hold there, and those are never skipped
@@ -75,8 +75,12 @@ def test_the_two_nearest_distances_skip_no_primitive_that_matters():
                       Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.5, 0.5, 3))
               for s in rng.integers(0, 10**6, 12)]
     union = _Union(states, pad=0.3)
-    points = rng.uniform(-1, 1, (4000, 3))
-    d1, a1, d2, a2 = union.nearest(points)
+    # a scattered third of a 40^3 grid's voxels, looked up through the voxel map
+    grid = Grid(40)
+    idx = np.argwhere(rng.random(grid.shape) < 0.3)
+    voxels = _Voxels(idx, grid)
+    points = voxels.points
+    d1, a1, d2, a2 = union.nearest(voxels)
     full = np.full((len(points), len(states)), np.inf)
     for k, s in enumerate(states):
         held = np.all((points >= union.lo[k]) & (points <= union.hi[k]), axis=1)
