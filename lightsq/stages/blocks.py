@@ -20,7 +20,9 @@ class Block(Stage):
 
     inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID)
     outputs = (keys.BLOCK_PRIMITIVES,)
-    version = 3  # 3: the fit settings as one FitConfig parameter (the same results)
+    # 3: the fit settings as one FitConfig parameter (the same results); 4: the compiled
+    # fitting loop, its damping floored
+    version = 4
 
     min_voxels: int = 20
     min_part_iou: float = 0.0
@@ -43,7 +45,9 @@ class Regrow(Stage):
 
     inputs = (keys.BLOCK_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER)
-    version = 2  # 2: the fit settings as one FitConfig parameter (the same results)
+    # 2: the fit settings as one FitConfig parameter (the same results); 3: the compiled
+    # fitting loop, its damping floored
+    version = 3
 
     min_voxels: int = 20
     fit: FitConfig = field(default_factory=FitConfig)

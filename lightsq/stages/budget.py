@@ -31,7 +31,9 @@ class GreedyBudget(Stage):
 
     inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 2  # 2: the fit settings as one FitConfig parameter (the same results)
+    # 2: the fit settings as one FitConfig parameter (the same results); 3: the compiled
+    # fitting loop, its damping floored
+    version = 3
 
     max_primitives: int | None = None
     fit: FitConfig = field(default_factory=FitConfig)

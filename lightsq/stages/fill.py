@@ -28,7 +28,9 @@ class CarvingFill(Stage):
 
     inputs = (keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES, keys.CARVED_SDF, keys.OWNER, keys.FILL_HISTORY)
-    version = 7  # 7: the fit and pruning settings as config parameters (the same results)
+    # 7: the fit and pruning settings as config parameters (the same results); 8: the
+    # compiled fitting loop, its damping floored
+    version = 8
 
     fit: FitConfig = field(default_factory=FitConfig)
     max_primitives: int = 200
@@ -80,7 +82,9 @@ class ResumeFill(CarvingFill):
     """
 
     inputs = (keys.SDF, keys.GRID, keys.PRIOR_PRIMITIVES, keys.PRIOR_OWNER)
-    version = 4  # 4: the fit and pruning settings as config parameters (the same results)
+    # 4: the fit and pruning settings as config parameters (the same results); 5: the
+    # compiled fitting loop, its damping floored
+    version = 5
 
     def __call__(self, sdf, grid, prior_primitives, prior_owner):
         return self._fill(sdf, grid, tuple(prior_primitives), np.asarray(prior_owner))

@@ -35,7 +35,9 @@ class GridSplit(Stage):
 
     inputs = (keys.PRUNED_PRIMITIVES, keys.MESH, keys.FRAME, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
-    version = 8  # 8: the fit settings as one FitConfig parameter (the same results)
+    # 8: the fit settings as one FitConfig parameter (the same results); 9: the compiled
+    # fitting loop, its damping floored
+    version = 9
 
     fit: FitConfig = field(default_factory=FitConfig)
     w: float = 0.1  # Eq. (5) prior for the finer fits, replacing fit.w (conf/stage/multiscale)

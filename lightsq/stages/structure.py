@@ -66,8 +66,8 @@ class MCTSSplit(Stage):
     inputs = (keys.SDF, keys.GRID, keys.PLANES)
     outputs = (keys.PARTS,)
     # 2: equally good cuts keep the larger piece; 3: a tie's reward is the top one;
-    # 4: the surface term's second pass
-    version = 4
+    # 4: the surface term's second pass; 5: the Hausdorff term always exact
+    version = 5
 
     threshold: float = 0.05
     max_depth: int = 3
