@@ -99,7 +99,7 @@ class _Parts:
         self.planes, self.voxel, self.min_voxels, self.k_rv = planes, voxel, min_voxels, k_rv
         self.thr, self.eta, self.surface, self.interior = threshold, eta, surface, interior
         self.lo, self.mask, self.hull = {}, {}, {}
-        self._split, self._ranked = {}, {}
+        self._split, self._ranked, self._conc = {}, {}, {}
 
     def add(self, lo, mask) -> bytes:
         lo = tuple(int(v) for v in lo)
@@ -118,7 +118,10 @@ class _Parts:
 
     def conc(self, key) -> float:
         """Exact concavity ``max(h, h_s, k R_v)`` (``h``, ``h_s`` computed on first use)."""
-        return self.hull[key].terms().value(self.k_rv)
+        c = self._conc.get(key)
+        if c is None:      # the search asks tens of thousands of times, mostly again
+            c = self._conc[key] = self.hull[key].terms().value(self.k_rv)
+        return c
 
     def split(self, key, j):
         """Keys of the pieces of part ``key`` cut by plane ``j``; None if not admissible.
