@@ -172,25 +172,28 @@ class Pseudonormals:
         tri = v[f]
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         self.face = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
-        # Sums by bincount, coordinate by coordinate: np.add.at is ~10x slower.
-        angle = np.empty((len(f), 3))
+        # Sums by bincount, corner by corner and coordinate by coordinate: np.add.at is
+        # ~10x slower, and one (3m, 3) array of weights holds 360 MB on 5 M faces.
+        self.vertex = np.zeros_like(v)
         for c in range(3):
             e1 = tri[:, (c + 1) % 3] - tri[:, c]
             e2 = tri[:, (c + 2) % 3] - tri[:, c]
             cos = np.sum(e1 * e2, axis=1) / np.maximum(
                 np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300)
-            angle[:, c] = np.arccos(np.clip(cos, -1, 1))
-        corner = f.ravel()
-        weighted = (angle[:, :, None] * self.face[:, None, :]).reshape(-1, 3)
-        self.vertex = np.stack([np.bincount(corner, weights=weighted[:, d], minlength=len(v))
-                                for d in range(3)], axis=1)
+            angle = np.arccos(np.clip(cos, -1, 1))
+            for d in range(3):
+                self.vertex[:, d] += np.bincount(f[:, c], weights=angle * self.face[:, d],
+                                                 minlength=len(v))
         # Edge k of a face joins corners k and k + 1: (0, 1), (1, 2), (2, 0).
         pairs = np.sort(np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
         keys = pairs[:, 0] * np.int64(len(v)) + pairs[:, 1]
         uniq, inverse, uses = np.unique(keys, return_inverse=True, return_counts=True)
         self.edge_of = inverse.reshape(-1, 3)
-        self.edge = np.stack([np.bincount(inverse, weights=np.repeat(self.face[:, d], 3),
-                                          minlength=len(uniq)) for d in range(3)], axis=1)
+        self.edge = np.zeros((len(uniq), 3))
+        for k in range(3):
+            for d in range(3):
+                self.edge[:, d] += np.bincount(self.edge_of[:, k], weights=self.face[:, d],
+                                               minlength=len(uniq))
         self.edge_open = uses != 2
         self.vertex_open = np.zeros(len(v), bool)
         open_pairs = pairs[self.edge_open[inverse]]
