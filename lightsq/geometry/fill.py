@@ -19,16 +19,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 from ..progress import report
 from . import superquadric as sq
 from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
+from .labelkernels import interior_components
 from .prune import MAIN, PruneConfig, classify, keep, sphere_updates
 
-_STRUCT26 = np.ones((3, 3, 3), dtype=bool)
 
 #: Why the fill left a voxel unfilled; code ``k`` of :attr:`FillResult.unfilled` is
 #: ``REASONS[k]`` ("": not left by a rejection). A rejected fit fails ``new_voxels``
@@ -241,24 +240,19 @@ def _mark_leftovers(unfilled, carved, skip, cfg: FillConfig, V, stop: str):
 
 
 def _components(carved, skip):
-    """The 26-connected components of the unskipped interior, inside its index box.
+    """The 26-connected components of the unskipped interior, inside its index box
+    (:func:`~lightsq.geometry.labelkernels.interior_components`).
 
     Labelling inside the box numbers the components as labelling the whole grid does (the
     raster order of their first voxels is the same), for a fraction of the voxels.
     Returns ``(box, interior, labels, sizes, depth)`` (the last two per label ``0..n``,
     entry 0 unused; ``depth`` is the deepest ``-carved``), or None without an interior.
     """
-    interior = (carved < 0) & ~skip
-    boxes = ndimage.find_objects(interior.astype(np.int8))
-    if not boxes:
+    lo, hi, interior, labels, sizes, depth = interior_components(carved, skip)
+    if np.any(hi <= lo):
         return None
-    box = boxes[0]
-    interior = interior[box]
-    labels, n = ndimage.label(interior, structure=_STRUCT26)
-    lab = labels[interior]
-    deepest = np.zeros(n + 1)
-    np.minimum.at(deepest, lab, carved[box][interior])
-    return box, interior, labels, np.bincount(lab, minlength=n + 1), -deepest
+    box = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+    return box, interior, labels, sizes, depth
 
 
 def _next_component(carved, skip, cfg: FillConfig, V):

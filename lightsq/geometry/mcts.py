@@ -46,7 +46,7 @@ from scipy import ndimage
 
 from ..progress import report
 from .convexity import PartHull
-from .cutkernels import cut_pieces
+from .labelkernels import cut_pieces
 from .voxelparts import box_slices
 from .grid import Grid
 from .slices import Plane

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from lightsq.geometry.cutkernels import cut_pieces
+from lightsq.geometry.labelkernels import cut_pieces, interior_components
 
 _FULL = np.ones((3, 3, 3), bool)
 
@@ -98,3 +98,28 @@ def test_nothing_joins_across_the_cut():
     # under min_voxels, the near side is glued to the far one
     lab, size, _ = cut_pieces(m, 2, 60)
     assert size.tolist() == [0, 0, 150] and (lab == 2).all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_interior_components_match_scipy(seed):
+    rng = np.random.default_rng(seed)
+    carved = (ndimage.uniform_filter(rng.random((30, 26, 22)), 3) - 0.52).astype(np.float32)
+    carved[:4] = carved[:, :3] = 1.0                      # an empty margin: the box is tight
+    skip = rng.random(carved.shape) < 0.05
+    lo, hi, inside, labels, size, depth = interior_components(carved, skip)
+    want = (carved < 0) & ~skip
+    box = ndimage.find_objects(want.astype(np.int8))[0]
+    assert tuple(lo) == tuple(s.start for s in box) and tuple(hi) == tuple(s.stop for s in box)
+    np.testing.assert_array_equal(inside, want[box])
+    ref, n = ndimage.label(want[box], structure=_FULL)
+    np.testing.assert_array_equal(labels, ref)
+    np.testing.assert_array_equal(size, np.bincount(ref.ravel(), minlength=n + 1) * (np.arange(n + 1) > 0))
+    deepest = np.zeros(n + 1)
+    np.minimum.at(deepest, ref[want[box]], carved[box][want[box]])
+    np.testing.assert_array_equal(depth, -deepest)
+
+
+def test_no_interior_gives_an_empty_box():
+    lo, hi, inside, labels, size, depth = interior_components(np.ones((4, 4, 4), np.float32),
+                                                              np.zeros((4, 4, 4), bool))
+    assert np.any(hi <= lo) and inside.size == 0 and len(size) == 1

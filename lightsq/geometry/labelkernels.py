@@ -1,12 +1,16 @@
-"""The pieces a plane cuts a voxel part into, in one compiled pass (the convex split's
-inner step, :meth:`lightsq.geometry.mcts._Parts.split`).
+"""Compiled 26-connected labelling for the two loops that label thousands of times.
 
-:func:`cut_pieces` labels the 26-connected components on each side of the cut, glues
+* :func:`cut_pieces`: the pieces a plane cuts a voxel part into (the convex split's inner
+  step, :meth:`lightsq.geometry.mcts._Parts.split`). It labels the 26-connected components on each side of the cut, glues
 the pieces under ``min_voxels`` to their largest neighbour across it, and returns each
 piece's size and bounding box: what two ``ndimage.label`` calls, a gluing pass and
 ``ndimage.find_objects`` gave, with the same numbering (components in the raster order
 of their first voxels, the near side's first), for a fraction of the time on the
 thousands of small parts a search cuts.
+* :func:`interior_components`: the components of the still-fillable interior, their
+  sizes and depths, which the carving fill asks for before every fit
+  (:mod:`lightsq.geometry.fill`); what a bounding box, ``ndimage.label`` and two
+  reductions gave.
 """
 
 from __future__ import annotations
@@ -178,3 +182,50 @@ def cut_pieces(m, cut, min_voxels):
                 box[l, 1], box[l, 4] = min(box[l, 1], j), max(box[l, 4], j + 1)
                 box[l, 2], box[l, 5] = min(box[l, 2], k), max(box[l, 5], k + 1)
     return labels, size, box
+
+
+@njit(cache=True)
+def interior_components(carved, skip):
+    """The 26-connected components of ``(carved < 0) & ~skip`` inside its bounding box.
+
+    Returns
+    -------
+    lo, hi : (3,) int64
+        The box ``[lo, hi)`` (``hi <= lo`` when there is no interior).
+    inside : (a, b, c) bool
+        The interior in the box.
+    labels : (a, b, c) int32
+        Components 1..n, numbered as ``ndimage.label`` numbers them.
+    size : (n + 1,) int64
+        Voxels per component (entry 0 unused).
+    depth : (n + 1,) float64
+        The deepest ``-carved`` per component (entry 0 unused).
+    """
+    X, Y, Z = carved.shape
+    lo = np.array([X, Y, Z], np.int64)
+    hi = np.zeros(3, np.int64)
+    for i in range(X):
+        for j in range(Y):
+            for k in range(Z):
+                if carved[i, j, k] < 0 and not skip[i, j, k]:
+                    lo[0], hi[0] = min(lo[0], i), max(hi[0], i + 1)
+                    lo[1], hi[1] = min(lo[1], j), max(hi[1], j + 1)
+                    lo[2], hi[2] = min(lo[2], k), max(hi[2], k + 1)
+    a, b, c = max(hi[0] - lo[0], 0), max(hi[1] - lo[1], 0), max(hi[2] - lo[2], 0)
+    inside = np.zeros((a, b, c), np.bool_)
+    for i in range(a):
+        for j in range(b):
+            for k in range(c):
+                x, y, z = lo[0] + i, lo[1] + j, lo[2] + k
+                inside[i, j, k] = carved[x, y, z] < 0 and not skip[x, y, z]
+    labels, n = _label(inside, 0)
+    size = np.zeros(n + 1, np.int64)
+    depth = np.zeros(n + 1)
+    for i in range(a):
+        for j in range(b):
+            for k in range(c):
+                lab = labels[i, j, k]
+                if lab:
+                    size[lab] += 1
+                    depth[lab] = max(depth[lab], -carved[lo[0] + i, lo[1] + j, lo[2] + k])
+    return lo, hi, inside, labels, size, depth
