@@ -54,8 +54,10 @@ class JointConfig:
 
 
 @njit(cache=True)
-def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi):
-    """The smallest and second-smallest radial distance at each point, and whose.
+def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi, cutoff):
+    """The smallest and second-smallest radial distance at each point, and whose, where
+    they are below ``cutoff``; entries at or above it may be any value at or above it
+    (``+inf``, owner -1).
 
     ``points`` are voxel centres, ``at`` the grid's map from voxel to point index (-1: not
     a point). Primitive ``k`` is evaluated only at points inside its grown bounding box
@@ -65,7 +67,9 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi):
     (:func:`~lightsq.geometry.sqkernels.radial_bounds`, exponents up to 2) already
     exceeds the second-smallest distance so far cannot change either, and is skipped
     before the exact, logarithm-heavy distance: most of the pairs, where boxes overlap far
-    from the primitives' surfaces.
+    from the primitives' surfaces. So is one whose lower bound reaches ``cutoff``: the
+    refinement reads the nearest distance only below the truncation ``tau`` (the fit
+    residual is clipped there) and the second only below 0 (the overlap).
     """
     n, m = points.shape[0], E.shape[0]
     res = at.shape[0]
@@ -91,10 +95,11 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi):
                     if (x < lo[k, 0] or x > hi[k, 0] or y < lo[k, 1] or y > hi[k, 1]
                             or z < lo[k, 2] or z > hi[k, 2]):
                         continue
-                    if bounded and d2[i] < np.inf:
+                    if bounded and min(d2[i], cutoff) < np.inf:
                         below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
                                                            c_lo, c_hi, Rs[k], Ts[k])
-                        if below - 1e-7 * (abs(below) + 1.0) > d2[i]:
+                        below -= 1e-7 * (abs(below) + 1.0)
+                        if below > d2[i] or below >= cutoff:
                             continue
                     d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
                     if d < d1[i]:
@@ -118,9 +123,10 @@ class _Union:
         self.lo = np.array([b[0] for b in boxes], dtype=np.float64)
         self.hi = np.array([b[1] for b in boxes], dtype=np.float64)
 
-    def nearest(self, voxels: "_Voxels"):
+    def nearest(self, voxels: "_Voxels", cutoff: float = math.inf):
+        """``(d1, a1, d2, a2)`` of :func:`_two_nearest`, exact below ``cutoff``."""
         return _two_nearest(voxels.points, voxels.at, voxels.voxel, self.E, self.LA, self.Rs,
-                            self.Ts, self.lo, self.hi)
+                            self.Ts, self.lo, self.hi, float(cutoff))
 
 
 class _Voxels:
@@ -208,7 +214,7 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     points = voxels.points
     values = sdf[tuple(idx.T)]
     states = [s.copy() for s in states]
-    d1, a1, _, _ = _Union(states, V).nearest(voxels)
+    d1, a1, _, _ = _Union(states, V).nearest(voxels, 0.0)   # read only below 0
     foreign = _foreign(parts, structural, idx, d1, a1)
     frozen = [not cfg.move_structural and bool(structural and structural[k])
               for k in range(len(states))]
@@ -220,7 +226,7 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
         target = np.clip(values, -tau, tau)
         union = _Union(states, cfg.band * tau + V)
-        d1, a1, d2, a2 = union.nearest(voxels)
+        d1, a1, d2, a2 = union.nearest(voxels, tau)
         cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
         own, second = _groups(a1, len(states)), _groups(a2, len(states))
         steps = [None if frozen[k] else
@@ -230,7 +236,7 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
         for _ in range(4):
             trial = [s if sys is None else s.stepped(_solve(sys, mu), lo_log, hi_log)
                      for s, sys in zip(states, steps)]
-            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels)
+            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
             if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
                 states, mu = trial, max(mu / 3.0, 1e-6)
                 break

@@ -93,3 +93,25 @@ def test_the_two_nearest_distances_skip_no_primitive_that_matters():
     assert found.sum() > 1000                      # the boxes overlap: the test has teeth
     np.testing.assert_array_equal(a1[np.isfinite(d1)], order[np.isfinite(d1), 0])
     np.testing.assert_array_equal(a2[found], order[found, 1])
+
+
+def test_the_two_nearest_distances_are_exact_below_the_cutoff():
+    from scipy.spatial.transform import Rotation
+
+    from lightsq.geometry.joint import _Union, _Voxels
+
+    rng = np.random.default_rng(4)
+    states = [SQState(rng.uniform(0.2, 1.8, 2), np.log(rng.uniform(0.1, 0.4, 3)),
+                      Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.4, 0.4, 3))
+              for s in rng.integers(0, 10**6, 10)]
+    voxels = _Voxels(np.argwhere(np.ones(GRID.shape, bool)), GRID)
+    union = _Union(states, pad=0.2)
+    exact = union.nearest(voxels)
+    for cutoff in (0.0, 0.05):
+        d1, a1, d2, a2 = union.nearest(voxels, cutoff)
+        for got, owner, want, want_owner in ((d1, a1, exact[0], exact[1]), (d2, a2, exact[2], exact[3])):
+            below = want < cutoff
+            assert below.sum() > 500 and (~below).sum() > 500
+            np.testing.assert_array_equal(got[below], want[below])
+            np.testing.assert_array_equal(owner[below], want_owner[below])
+            assert np.all(got[~below] >= cutoff)
