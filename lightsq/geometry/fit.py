@@ -16,6 +16,11 @@ Choices the paper leaves open (each a :class:`FitConfig` option):
   re-clamped from the full SDF at each level); carving and evaluation use ``tau = V``.
 * The initial guess is the second moments of the component's voxels near its deepest
   point (not a bare inscribed sphere), see :func:`moment_init`.
+* Marquardt's damping scales each step by the diagonal of the Gauss-Newton matrix,
+  floored at a millionth of its largest entry, so that a direction the residuals do not
+  see (a turn about a round part's axis) gets no step.
+
+The loop runs as one compiled call (:func:`lightsq.geometry.fitkernels.fit_loop`).
 """
 
 from __future__ import annotations
