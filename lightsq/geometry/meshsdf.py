@@ -259,10 +259,12 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         Rays per voxel for ``sign="rays"``.
     passes : int
         At most this many forward and backward sweep pairs of the closest-point
-        propagation beyond the band (:func:`_propagate`).
+        propagation beyond the band (:func:`_propagate`); at least one runs, which
+        reaches every voxel.
     seal : int
         The regions that vote on their side are those beyond the sampled voxels dilated
-        by a ``(2 seal + 1)^3`` cube: it closes holes up to ~``2 seal`` voxels across, so
+        by a ``(2 seal + 1)^3`` cube (``seal`` at least ``band + 1``, so that the cube
+        holds the band): it closes holes up to ~``2 seal`` voxels across, so
         the region inside a holed surface stays apart from the outside (with the band
         alone, 2,740 voxels of a holed development mesh took the wrong side, against 160).
         Voxels between the band and that cube take the side their closest point came from.
@@ -274,7 +276,10 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         ``"winding"`` or ``"rays"``: the test that decided (``sign="auto"`` chooses).
     """
     sdf_at = MeshSDF(vertices, faces, sign, sign_rays, seed)
-    near, sealed = surface_band(sdf_at.vertices, sdf_at.faces, grid, band, seal)
+    # the sealing cube holds the band (its offsets reach band + 1), so no band voxel votes
+    near, sealed = surface_band(sdf_at.vertices, sdf_at.faces, grid, band, max(seal, band + 1))
+    if not near.any():
+        raise ValueError("signed_distance: no face of the mesh lies inside the grid")
     idx = np.argwhere(near)
     cps = np.zeros(grid.shape + (3,))
     inside = np.zeros(grid.shape, dtype=bool)
@@ -286,7 +291,7 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
     cps[near], inside[near] = closest, side
     if not near.all():
         far = ~near
-        source = _propagate(cps, inside, near, grid.voxel, passes)
+        source = _propagate(cps, inside, near, grid.voxel, max(int(passes), 1))
         inside[far] = source[far]
         beyond = ~sealed
         inside[beyond] = _far_side(beyond, source[beyond])

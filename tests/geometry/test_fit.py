@@ -33,6 +33,8 @@ def _reference_fit(field: Field, init: SQState, cfg: FitConfig) -> SQState:
         if sigma2 is None:
             sigma2 = max(float(np.mean(res * res)), tau * tau)
         p = np.exp(-0.5 * res * res / sigma2)
+        if cfg.normalized_pdf:
+            p = p / np.sqrt(2.0 * np.pi * sigma2)
         lam = np.where(target < 0, p / (decay + p), 1.0)
         mu = 1e-2
         for _ in range(cfg.lm_steps):
@@ -43,7 +45,7 @@ def _reference_fit(field: Field, init: SQState, cfg: FitConfig) -> SQState:
                 break
             diag = np.maximum(np.diag(H), max(1e-6 * np.diag(H).max(), 1e-12))
             moved = False
-            for _ in range(4):
+            for _ in range(4):                # (H + mu diag) is never singular here
                 d = -np.linalg.solve(H + mu * np.diag(diag), g)
                 cand = state.stepped(d, lo_log, hi_log)
                 phi1, cost1 = sqkernels.clamped_cost(pts, *cand.kernel_args(), target, lam, tau)
@@ -75,14 +77,14 @@ TRUE = [
 ]
 
 
-@pytest.mark.parametrize("true", TRUE)
-def test_compiled_loop_follows_the_reference_and_recovers_the_shape(true):
+@pytest.mark.parametrize("true, cfg", [(t, FitConfig()) for t in TRUE]
+                         + [(TRUE[0], FitConfig(normalized_pdf=True, lm_steps=3))])
+def test_compiled_loop_follows_the_reference_and_recovers_the_shape(true, cfg):
     field = _field(*true)
     pts = GRID.centers()[field.sdf.reshape(-1) < 0]
     depth = float(-field.sdf.min())
     init = moment_init(pts, pts[np.argmin(field.sdf.reshape(-1)[field.sdf.reshape(-1) < 0])],
                        depth, GRID.voxel, reach=np.inf)
-    cfg = FitConfig()
     fit = fit_superquadric(field, init, cfg)
     ref = _reference_fit(field, init, cfg)
     for a, b in zip(fit.params(), ref.params()):

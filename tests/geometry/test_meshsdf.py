@@ -210,3 +210,17 @@ def test_an_inside_out_closed_mesh_gets_the_same_sdf_without_the_winding_probe(m
     np.testing.assert_array_equal(sdf < 0, ref < 0)
     band = np.abs(ref) < 2 * GRID.voxel      # exact there, to float32 closest points
     np.testing.assert_allclose(sdf[band], ref[band], atol=1e-6)
+
+
+@pytest.mark.parametrize("band, seal, passes", [(3, 0, 2), (2, 2, 0), (2, 5, 1)])
+def test_other_band_seal_and_pass_settings_keep_the_distances(band, seal, passes):
+    # a wider band than the sealing cube, no sweeps asked, or a wider seal: every voxel
+    # still gets a real surface point and the right side
+    v, f = _sphere()
+    sdf, _ = meshsdf.signed_distance(v, f, GRID, band=band, seal=seal, passes=passes)
+    exact = _brute(v, f, GRID)
+    err = np.abs(sdf) - exact
+    assert err.min() >= -1e-5 and err.max() <= 1.5 * GRID.voxel
+    radius = np.linalg.norm(GRID.centers(), axis=1).reshape(GRID.shape)
+    clear = np.abs(radius - R) > 0.02
+    np.testing.assert_array_equal((sdf < 0)[clear], (radius < R)[clear])
