@@ -191,9 +191,8 @@ def fit_superquadric(field: Field, init: SQState, cfg: FitConfig) -> SQState:
     whether to accept it.
     """
     V = field.grid.voxel
-    sdf = field.sdf if field.sdf.flags.c_contiguous else np.ascontiguousarray(field.sdf)
     eps, log_a, R, t = fitkernels.fit_loop(
-        sdf, V, field.grid.resolution, *_as_floats(init.eps, init.log_a, init.R, init.t),
+        np.ascontiguousarray(field.sdf), V, field.grid.resolution, *_as_floats(init.eps, init.log_a, init.R, init.t),
         int(cfg.n_iter), int(cfg.lm_steps), float(cfg.tau_start), float(cfg.tau_end),
         float(cfg.band), float(np.log(cfg.min_scale * V)), float(np.log(cfg.max_scale)),
         float(cfg.w), float(cfg.C), bool(cfg.normalized_pdf))

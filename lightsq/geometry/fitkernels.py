@@ -14,24 +14,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .sqkernels import clamped_cost, normal_equations, shell
+from .sqkernels import clamped_cost, index_box, normal_equations, shell
+from .superquadric import EPS_MAX, EPS_MIN
 
-_EPS_MIN, _EPS_MAX = 0.1, 1.9      # superquadric.EPS_MIN, EPS_MAX (the tests check)
 _DAMP_FLOOR = 1e-6                 # of the largest diagonal entry (see fit_loop)
-
-
-@njit(cache=True)
-def _index_box(t, half, voxel, resolution):
-    """``Grid.index_box(t - half, t + half)``: ``[lo, hi)`` of the voxels whose centres may
-    lie in the point box."""
-    lo = np.empty(3, np.int64)
-    hi = np.empty(3, np.int64)
-    for d in range(3):
-        a = int(math.floor((t[d] - half[d] + 1.0) / voxel - 0.5))
-        b = int(math.ceil((t[d] + half[d] + 1.0) / voxel - 0.5)) + 1
-        lo[d] = min(max(a, 0), resolution)
-        hi[d] = min(max(b, 0), resolution)
-    return lo, hi
 
 
 @njit(cache=True)
@@ -120,7 +106,7 @@ def fit_loop(sdf, voxel, resolution, eps, log_a, R, t, n_iter, lm_steps, tau_sta
         for d in range(3):
             half[d] = (abs(R[d, 0]) * math.exp(la[0]) + abs(R[d, 1]) * math.exp(la[1])
                        + abs(R[d, 2]) * math.exp(la[2])) + pad
-        lo, hi = _index_box(t, half, voxel, resolution)
+        lo, hi = index_box(t - half, t + half, voxel, resolution)
         pts, phi, vals = shell(sdf, lo, hi, voxel, e[0], e[1], la, R, t, band * tau)
         m = pts.shape[0]
         if m < 11:
@@ -141,8 +127,7 @@ def fit_loop(sdf, voxel, resolution, eps, log_a, R, t, n_iter, lm_steps, tau_sta
                 lam[i] = p / (decay + p)
         mu = 1e-2
         for _ in range(lm_steps):
-            # one damped Gauss-Newton step on the clamped residual
-            res = _clipped_residual(phi, target, tau)
+            # one damped Gauss-Newton step on the clamped residual (res is phi's)
             cost0 = np.sum(lam * res * res)
             H, g, rows = normal_equations(pts, e[0], e[1], la, R, t, phi, res, lam, tau)
             if rows < 11:
@@ -165,7 +150,7 @@ def fit_loop(sdf, voxel, resolution, eps, log_a, R, t, n_iter, lm_steps, tau_sta
                     continue
                 e1 = np.empty(2)
                 for a in range(2):
-                    e1[a] = min(max(e[a] - x[a], _EPS_MIN), _EPS_MAX)
+                    e1[a] = min(max(e[a] - x[a], EPS_MIN), EPS_MAX)
                 la1 = np.empty(3)
                 for a in range(3):
                     la1[a] = min(max(la[a] - x[2 + a], lo_log), hi_log)
@@ -174,13 +159,13 @@ def fit_loop(sdf, voxel, resolution, eps, log_a, R, t, n_iter, lm_steps, tau_sta
                 phi1, cost1 = clamped_cost(pts, e1[0], e1[1], la1, R1, t1, target, lam, tau)
                 if cost1 < cost0:
                     e, la, R, t, phi = e1, la1, R1, t1, phi1
+                    res = _clipped_residual(phi, target, tau)
                     mu = max(mu / 3.0, 1e-6)
                     moved = True
                     break
                 mu *= 4.0
             if not moved:
                 break
-        res = _clipped_residual(phi, target, tau)
         # Closed-form sigma^2 with the tau^2 floor (Appendix).
         sigma2 = max(np.sum(lam * res * res) / max(np.sum(lam), 1e-12), tau * tau)
     return e, la, R, t

@@ -72,7 +72,6 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi, cutoff):
     residual is clipped there) and the second only below 0 (the overlap).
     """
     n, m = points.shape[0], E.shape[0]
-    res = at.shape[0]
     d1 = np.full(n, np.inf)
     d2 = np.full(n, np.inf)
     a1 = np.full(n, -1, np.int64)
@@ -80,14 +79,10 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi, cutoff):
     inv_a = np.exp(-LA)
     for k in range(m):
         c_lo, c_hi, bounded = sqkernels.bound_constants(E[k, 0], E[k, 1])
-        first = np.empty(3, np.int64)
-        last = np.empty(3, np.int64)
-        for d in range(3):   # a voxel range holding every centre in the box, and one more
-            first[d] = max(int(math.floor((lo[k, d] + 1.0) / voxel - 0.5)) - 1, 0)
-            last[d] = min(int(math.ceil((hi[k, d] + 1.0) / voxel - 0.5)) + 1, res - 1)
-        for gi in range(first[0], last[0] + 1):
-            for gj in range(first[1], last[1] + 1):
-                for gk in range(first[2], last[2] + 1):
+        first, end = sqkernels.index_box(lo[k], hi[k], voxel, at.shape[0])
+        for gi in range(first[0], end[0]):
+            for gj in range(first[1], end[1]):
+                for gk in range(first[2], end[2]):
                     i = at[gi, gj, gk]
                     if i < 0:
                         continue

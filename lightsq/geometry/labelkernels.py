@@ -95,7 +95,7 @@ def _label(m, cut):
 
 @njit(cache=True)
 def _glue_targets(labels, n, cut, min_voxels):
-    """Where each label goes (``target[l]``): a piece under ``min_voxels`` to its
+    """Where each label goes, ``target (n + 1,)``: a piece under ``min_voxels`` to its
     largest neighbour across the cut (ties: the lower label), followed along chains of
     small pieces; the others to themselves."""
     X, Y, Z = labels.shape
@@ -112,7 +112,7 @@ def _glue_targets(labels, n, cut, min_voxels):
             small[t] = True
             any_small = True
     if not any_small:
-        return target, size
+        return target
     for j in range(Y):
         for k in range(Z):
             a = labels[cut - 1, j, k]
@@ -134,7 +134,7 @@ def _glue_targets(labels, n, cut, min_voxels):
                             target[s] = q
     for _ in range(int(math.log2(n + 1)) + 1):
         target = target[target]
-    return target, size
+    return target
 
 
 @njit(cache=True)
@@ -158,16 +158,13 @@ def cut_pieces(m, cut, min_voxels):
         ``(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)`` per label, ``hi`` exclusive.
     """
     labels, n = _label(m, cut)
-    target, _ = _glue_targets(labels, n, cut, min_voxels)
+    target = _glue_targets(labels, n, cut, min_voxels)
+    glued = np.any(target != np.arange(n + 1))
     X, Y, Z = m.shape
     size = np.zeros(n + 1, np.int64)
     box = np.empty((n + 1, 6), np.int64)
     box[:, :3] = np.iinfo(np.int64).max
     box[:, 3:] = -1
-    glued = False
-    for t in range(1, n + 1):
-        if target[t] != t:
-            glued = True
     for i in range(X):
         for j in range(Y):
             for k in range(Z):

@@ -194,8 +194,9 @@ def surface_voxels(vertices, faces, spacing, voxel, resolution):
 
 def surface_band(vertices: np.ndarray, faces: np.ndarray, grid: Grid, width: int,
                  seal: int = 0):
-    """Voxels that may lie within ``width`` voxels of the surface, ``(r, r, r)`` bool; with
-    ``seal``, also the sampled voxels dilated by a ``(2 seal + 1)^3`` cube.
+    """Voxels that may lie within ``width`` voxels of the surface, and the sampled voxels
+    dilated by a ``(2 s + 1)^3`` cube, ``s = max(seal, width + 1)``: ``(band, sealed)``,
+    ``(r, r, r)`` bool each. The cube holds the band, whose offsets reach ``width + 1``.
 
     Every surface point is within ``V / 2`` of a sample (:func:`surface_voxels`), and the
     sample lies in its voxel's cube, so a voxel centre within ``width`` of the surface is
@@ -211,17 +212,13 @@ def surface_band(vertices: np.ndarray, faces: np.ndarray, grid: Grid, width: int
     o = np.arange(-r, r + 1)
     off = np.stack(np.meshgrid(o, o, o, indexing="ij"), axis=-1).reshape(-1, 3)
     near = np.sum(np.maximum(np.abs(off) - 0.5, 0.0) ** 2, axis=1) <= (width + 0.5) ** 2
-    cube = np.abs(off).max(axis=1) <= seal
-    keep = near | cube
-    band, sealed = _stamp(hit, np.ascontiguousarray(off[keep], dtype=np.int64), near[keep],
-                          cube[keep])
-    return (band, sealed) if seal else band
+    return _stamp(hit, np.ascontiguousarray(off, dtype=np.int64), near)
 
 
 @njit(cache=True)
-def _stamp(hit, offsets, first, second):
-    """``hit`` dilated by the integer ``offsets (k, 3)`` flagged in ``first``, and by
-    those flagged in ``second`` (two structuring elements in one pass), bool."""
+def _stamp(hit, offsets, first):
+    """``hit`` dilated by the integer ``offsets (k, 3)`` flagged in ``first``, and by all of
+    them (two structuring elements in one pass), bool each."""
     X, Y, Z = hit.shape
     a_out = np.zeros(hit.shape, np.bool_)
     b_out = np.zeros(hit.shape, np.bool_)
@@ -235,8 +232,7 @@ def _stamp(hit, offsets, first, second):
                     if 0 <= a < X and 0 <= b < Y and 0 <= c < Z:
                         if first[n]:
                             a_out[a, b, c] = True
-                        if second[n]:
-                            b_out[a, b, c] = True
+                        b_out[a, b, c] = True
     return a_out, b_out
 
 
@@ -276,8 +272,7 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         ``"winding"`` or ``"rays"``: the test that decided (``sign="auto"`` chooses).
     """
     sdf_at = MeshSDF(vertices, faces, sign, sign_rays, seed)
-    # the sealing cube holds the band (its offsets reach band + 1), so no band voxel votes
-    near, sealed = surface_band(sdf_at.vertices, sdf_at.faces, grid, band, max(seal, band + 1))
+    near, sealed = surface_band(sdf_at.vertices, sdf_at.faces, grid, band, seal)
     if not near.any():
         raise ValueError("signed_distance: no face of the mesh lies inside the grid")
     idx = np.argwhere(near)

@@ -158,6 +158,20 @@ def radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t):
 
 
 @njit(cache=True)
+def index_box(lo_point, hi_point, voxel, resolution):
+    """``Grid.index_box(lo_point, hi_point)``, compiled: ``[lo, hi)`` (int64 ``(3,)`` each)
+    of the voxels whose centres may lie in the point box."""
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for d in range(3):
+        a = int(math.floor((lo_point[d] + 1.0) / voxel - 0.5))
+        b = int(math.ceil((hi_point[d] + 1.0) / voxel - 0.5)) + 1
+        lo[d] = min(max(a, 0), resolution)
+        hi[d] = min(max(b, 0), resolution)
+    return lo, hi
+
+
+@njit(cache=True)
 def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
     """The voxels of the index box ``[lo, hi)`` with ``|phi| < width``, in one pass.
 

@@ -7,7 +7,7 @@ import pytest
 from lightsq.geometry import sqkernels
 from lightsq.geometry import superquadric as sq
 from lightsq.geometry.fit import Field, FitConfig, SQState, fit_superquadric, moment_init
-from lightsq.geometry.fitkernels import _EPS_MAX, _EPS_MIN, _solve
+from lightsq.geometry.fitkernels import _solve
 from lightsq.geometry.grid import Grid
 
 GRID = Grid(40)
@@ -93,11 +93,7 @@ def test_compiled_loop_follows_the_reference_and_recovers_the_shape(true, cfg):
     got = sq.inside(GRID.centers(), *fit.params())
     want = sq.inside(GRID.centers(), *true)
     assert np.count_nonzero(got != want) <= 0.1 * np.count_nonzero(want)
-    assert np.all(fit.eps >= _EPS_MIN) and np.all(fit.eps <= _EPS_MAX)
-
-
-def test_exponent_bounds_are_the_superquadric_modules():
-    assert (_EPS_MIN, _EPS_MAX) == (sq.EPS_MIN, sq.EPS_MAX)
+    assert np.all(fit.eps >= sq.EPS_MIN) and np.all(fit.eps <= sq.EPS_MAX)
 
 
 def test_solve_matches_lapack_and_reports_a_singular_matrix():

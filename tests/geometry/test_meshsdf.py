@@ -61,7 +61,7 @@ def test_band_covers_every_voxel_within_its_width():
     band, sealed = meshsdf.surface_band(v, f, GRID, width, seal=3)
     exact = _brute(v, f, GRID)
     assert band[exact <= width * GRID.voxel].all()
-    assert np.array_equal(band, meshsdf.surface_band(v, f, GRID, width)) and (sealed >= band).all()
+    assert np.array_equal(band, meshsdf.surface_band(v, f, GRID, width)[0]) and (sealed >= band).all()
     # and only voxels near it: a band voxel is within width + 1/2 of a sampled voxel's
     # cube, whose own surface point is at most the cube's diagonal away
     assert exact[band].max() <= (width + 0.5 + np.sqrt(3.0)) * GRID.voxel
