@@ -31,7 +31,7 @@ bench:
   plots: true
   # Stop a job after this many seconds (its row says so); null: no limit.
   timeout_s: null
-  # BLAS/OpenMP threads per job; jobs run in parallel, one per core by default.
+  # BLAS, OpenMP and numba threads per job; jobs run in parallel, one per core by default.
   threads: 1
 
 # Set per job by the sweep: the mesh's name (see `data`).

@@ -127,7 +127,7 @@ def prepare(cfg: DictConfig, run_dir: Path, base: Path) -> tuple[DictConfig, Pat
 
 def _child_env(threads: int) -> dict:
     env = dict(os.environ)
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         env[var] = str(threads)
     # The child must import this lightsq, whatever the worker's working directory.
     root = str(Path(__file__).resolve().parents[2])

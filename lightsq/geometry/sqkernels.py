@@ -6,6 +6,11 @@ They compute, point by point, exactly what the numpy reference in
 formulation; the tests compare the two): the fitting loop evaluates the radial SDF on
 ~10^7 points per mesh, where numpy's temporaries cost ~170 ns a point and a fused loop
 ~30 ns. Compiled once per machine and cached next to this module (``cache=True``).
+
+Point loops of :data:`PARALLEL_MIN` points or more run on all threads (``prange``): each
+point's value is computed as alone, and sums (the normal equations, the cost) are taken
+afterwards in point order on one thread, so every result is bit for bit the one-thread
+result.
 """
 
 from __future__ import annotations
@@ -13,9 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _TINY = 1e-12
+#: Below this many points a loop runs on one thread: a parallel launch costs about as much
+#: as ~1,000 radial distances (measured on the fits of a generated mesh, 2 cores).
+PARALLEL_MIN = 1024
 
 
 @njit(cache=True, inline="always")
@@ -55,14 +63,36 @@ def point_radial_sdf(x, y, z, e1, e2, log_a, R, t):
     return norm - norm * math.exp(-0.5 * e1 * L)
 
 
+@njit(cache=True, parallel=True)
+def _radial_sdf_into(points, e1, e2, log_a, R, t, out):
+    for i in prange(points.shape[0]):
+        out[i] = point_radial_sdf(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t)
+
+
 @njit(cache=True)
 def radial_sdf(points, e1, e2, log_a, R, t):
     """Radial SDF (Eq. 4) of world points ``(n, 3)`` -> ``(n,)`` float64."""
     n = points.shape[0]
     out = np.empty(n)
-    for i in range(n):
-        out[i] = point_radial_sdf(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t)
+    if n >= PARALLEL_MIN:
+        _radial_sdf_into(points, e1, e2, log_a, R, t, out)
+    else:
+        for i in range(n):
+            out[i] = point_radial_sdf(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a,
+                                      R, t)
     return out
+
+
+@njit(cache=True, inline="always")
+def _point_log_implicit(x, y, z, e1, e2, log_a, R, t):
+    px, py, pz = _local(x, y, z, R, t)
+    return _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8]
+
+
+@njit(cache=True, parallel=True)
+def _log_implicit_into(points, e1, e2, log_a, R, t, out):
+    for i in prange(points.shape[0]):
+        out[i] = _point_log_implicit(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t)
 
 
 @njit(cache=True)
@@ -70,9 +100,12 @@ def log_implicit(points, e1, e2, log_a, R, t):
     """``ln f`` (Eq. 3) at world points ``(n, 3)`` -> ``(n,)``; ``<= 0`` inside."""
     n = points.shape[0]
     out = np.empty(n)
-    for i in range(n):
-        px, py, pz = _local(points[i, 0], points[i, 1], points[i, 2], R, t)
-        out[i] = _terms(px, py, pz, e1, e2, log_a[0], log_a[1], log_a[2])[8]
+    if n >= PARALLEL_MIN:
+        _log_implicit_into(points, e1, e2, log_a, R, t, out)
+    else:
+        for i in range(n):
+            out[i] = _point_log_implicit(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a,
+                                         R, t)
     return out
 
 
@@ -113,16 +146,34 @@ def _jacobian_row(x, y, z, e1, e2, log_a, R, t, row):
     return norm - r
 
 
+@njit(cache=True, parallel=True)
+def _jacobian_rows(points, rows, e1, e2, log_a, R, t, phi, jac):
+    """Radial SDF and Jacobian row of the points ``rows`` into ``phi[k]``, ``jac[k]``."""
+    for k in prange(rows.shape[0]):
+        i = rows[k]
+        phi[k] = _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t,
+                               jac[k])
+
+
+@njit(cache=True)
+def _jacobian_of(points, rows, e1, e2, log_a, R, t):
+    m = rows.shape[0]
+    phi = np.empty(m)
+    jac = np.empty((m, 11))
+    if m >= PARALLEL_MIN:
+        _jacobian_rows(points, rows, e1, e2, log_a, R, t, phi, jac)
+    else:
+        for k in range(m):
+            i = rows[k]
+            phi[k] = _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R,
+                                   t, jac[k])
+    return phi, jac
+
+
 @njit(cache=True)
 def radial_sdf_jacobian(points, e1, e2, log_a, R, t):
     """Radial SDF and its ``(n, 11)`` Jacobian, columns as ``superquadric.JAC_PARAMS``."""
-    n = points.shape[0]
-    phi = np.empty(n)
-    jac = np.empty((n, 11))
-    for i in range(n):
-        phi[i] = _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t,
-                               jac[i])
-    return phi, jac
+    return _jacobian_of(points, np.arange(points.shape[0]), e1, e2, log_a, R, t)
 
 
 @njit(cache=True, inline="always")
@@ -171,6 +222,33 @@ def index_box(lo_point, hi_point, voxel, resolution):
     return lo, hi
 
 
+@njit(cache=True, parallel=True)
+def _shell_lines(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width, pts, phi, vals, count):
+    """:func:`shell` line by line (``(x, y)`` of the box): line ``l`` writes its voxels
+    from ``l * nz`` on and their number into ``count[l]``."""
+    ny, nz = hi[1] - lo[1], hi[2] - lo[2]
+    inv_a = np.exp(-log_a)
+    c_lo, c_hi, bounded = bound_constants(e1, e2)
+    margin = width * (1.0 + 1e-7) + 1e-12
+    for line in prange(count.shape[0]):
+        i, j = lo[0] + line // ny, lo[1] + line % ny
+        x, y = -1.0 + voxel * (i + 0.5), -1.0 + voxel * (j + 0.5)
+        m = line * nz
+        for k in range(lo[2], hi[2]):
+            z = -1.0 + voxel * (k + 0.5)
+            if bounded:
+                below, above = radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t)
+                if above < -margin or below > margin:
+                    continue
+            d = point_radial_sdf(x, y, z, e1, e2, log_a, R, t)
+            if abs(d) < width:
+                pts[m, 0], pts[m, 1], pts[m, 2] = x, y, z
+                phi[m] = d
+                vals[m] = sdf[i, j, k]
+                m += 1
+        count[line] = m - line * nz
+
+
 @njit(cache=True)
 def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
     """The voxels of the index box ``[lo, hi)`` with ``|phi| < width``, in one pass.
@@ -180,62 +258,59 @@ def shell(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width):
     Voxels whose cheap bounds (:func:`radial_bounds`) put them clearly off the shell are
     skipped before the exact, logarithm-heavy distance: most of a box deep inside or
     beyond the primitive. The margin (``1e-7`` relative) dwarfs the rounding of either.
+    The box's lines are gathered in parallel, then packed in order.
     """
     nx, ny, nz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
-    cap = max(nx * ny * nz, 0)
+    if nx <= 0 or ny <= 0 or nz <= 0:
+        return np.empty((0, 3)), np.empty(0), np.empty(0)
+    cap = nx * ny * nz
     pts = np.empty((cap, 3))
     phi = np.empty(cap)
     vals = np.empty(cap)
-    inv_a = np.exp(-log_a)
-    c_lo, c_hi, bounded = bound_constants(e1, e2)
-    margin = width * (1.0 + 1e-7) + 1e-12
+    count = np.empty(nx * ny, np.int64)
+    _shell_lines(sdf, lo, hi, voxel, e1, e2, log_a, R, t, width, pts, phi, vals, count)
     m = 0
-    for i in range(lo[0], hi[0]):
-        x = -1.0 + voxel * (i + 0.5)
-        for j in range(lo[1], hi[1]):
-            y = -1.0 + voxel * (j + 0.5)
-            for k in range(lo[2], hi[2]):
-                z = -1.0 + voxel * (k + 0.5)
-                if bounded:
-                    below, above = radial_bounds(x, y, z, e1, e2, inv_a, c_lo, c_hi, R, t)
-                    if above < -margin or below > margin:
-                        continue
-                d = point_radial_sdf(x, y, z, e1, e2, log_a, R, t)
-                if abs(d) < width:
-                    pts[m, 0], pts[m, 1], pts[m, 2] = x, y, z
-                    phi[m] = d
-                    vals[m] = sdf[i, j, k]
-                    m += 1
+    for line in range(nx * ny):
+        for q in range(line * nz, line * nz + count[line]):
+            pts[m, 0], pts[m, 1], pts[m, 2] = pts[q, 0], pts[q, 1], pts[q, 2]
+            phi[m] = phi[q]
+            vals[m] = vals[q]
+            m += 1
     return pts[:m], phi[:m], vals[:m]
 
 
 @njit(cache=True)
 def normal_equations(points, e1, e2, log_a, R, t, phi, res, lam, tau):
-    """Gauss-Newton system of the weighted clamped residual, without the Jacobian matrix.
+    """Gauss-Newton system of the weighted clamped residual.
 
     Over the points with ``|phi| < tau`` (outside, the clamped model has no gradient),
     ``H = J^T diag(lam) J`` and ``g = J^T (lam res)``, with ``J`` the rows of
-    :func:`radial_sdf_jacobian`. Returns ``H (11, 11)``, ``g (11,)`` and the row count.
+    :func:`radial_sdf_jacobian` (computed in parallel, summed in point order). Returns
+    ``H (11, 11)``, ``g (11,)`` and the row count.
     """
+    n = points.shape[0]
+    rows = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        if abs(phi[i]) < tau:
+            rows[m] = i
+            m += 1
+    rows = rows[:m]
+    _, J = _jacobian_of(points, rows, e1, e2, log_a, R, t)
     H = np.zeros((11, 11))
     g = np.zeros(11)
-    rows = 0
-    J = np.empty(11)
-    for i in range(points.shape[0]):
-        if not abs(phi[i]) < tau:
-            continue
-        _jacobian_row(points[i, 0], points[i, 1], points[i, 2], e1, e2, log_a, R, t, J)
+    for k in range(m):
+        i = rows[k]
         w = lam[i]
         for a in range(11):
-            wa = w * J[a]
+            wa = w * J[k, a]
             g[a] += wa * res[i]
             for b in range(a, 11):
-                H[a, b] += wa * J[b]
-        rows += 1
+                H[a, b] += wa * J[k, b]
     for a in range(11):
         for b in range(a):
             H[a, b] = H[b, a]
-    return H, g, rows
+    return H, g, m
 
 
 @njit(cache=True)

@@ -1,5 +1,6 @@
 """The compiled superquadric kernels against the numpy reference formulation."""
 
+import numba
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -98,3 +99,45 @@ def test_radial_bounds_hold_for_every_exponent():
             assert lo - 1e-12 <= d <= hi + 1e-12
             skipped += hi < -0.05 or lo > 0.05
     assert skipped > 0.5 * 40 * 300          # the bounds do rule most points off a shell
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two threads")
+def test_results_do_not_depend_on_the_threads():
+    # Parallel loops write per point and sum in point order on one thread: with one or
+    # two threads, and point by point below the parallel threshold, every bit agrees.
+    shape, scale, R, t, _ = next(_cases())
+    state = SQState(shape.copy(), np.log(scale), R, t)
+    args = state.kernel_args()
+    rng = np.random.default_rng(5)
+    n = 8 * sqkernels.PARALLEL_MIN
+    pts = t + rng.uniform(-0.7, 0.7, (n, 3))
+    tau = 0.2
+    target = rng.uniform(-tau, tau, n)
+    lam = rng.uniform(0.01, 1.0, n)
+    sdf = rng.normal(size=(48, 48, 48)).astype(np.float32)
+    lo, hi = np.zeros(3, np.int64), np.full(3, 48, np.int64)
+
+    def everything():
+        phi = sqkernels.radial_sdf(pts, *args)
+        res = np.clip(phi, -tau, tau) - target
+        return (phi, sqkernels.log_implicit(pts, *args),
+                *sqkernels.radial_sdf_jacobian(pts, *args),
+                *sqkernels.normal_equations(pts, *args, phi, res, lam, tau)[:2],
+                sqkernels.clamped_cost(pts, *args, target, lam, tau)[1],
+                *sqkernels.shell(sdf, lo, hi, 2.0 / 48, *args, 0.05))
+
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = everything()
+        numba.set_num_threads(2)
+        two = everything()
+    finally:
+        numba.set_num_threads(before)
+    assert len(two[-3]) > sqkernels.PARALLEL_MIN      # the shell has points to share out
+    for a, b in zip(one, two):
+        np.testing.assert_array_equal(a, b)
+    # Below the threshold each point is computed on its own: chunks give the same values.
+    small = sqkernels.PARALLEL_MIN // 2
+    chunks = [sqkernels.radial_sdf(pts[i:i + small], *args) for i in range(0, n, small)]
+    np.testing.assert_array_equal(np.concatenate(chunks), two[0])
