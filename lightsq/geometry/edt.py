@@ -12,7 +12,7 @@ parabolas, one per axis, give it exactly (integer squared distances, exact in fl
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _FAR = np.inf
 
@@ -57,16 +57,18 @@ def _envelope(f, d, v, z):
         d[q] = (q - p) * (q - p) + f[p]
 
 
-@njit(cache=True)
-def _envelope_lines(a, f, d, v, z):
+@njit(cache=True, parallel=True)
+def _envelope_lines(a):
     """:func:`_envelope` of every line of ``a`` along its last axis, in place (``a`` may be
-    a transposed view)."""
+    a transposed view); the planes ``a[x]`` in parallel, each line on its own."""
     X, Y, Z = a.shape
-    for x in range(X):
+    for x in prange(X):
+        f, d = np.empty(Z), np.empty(Z)
+        v, z = np.empty(Z, np.int64), np.empty(Z + 1)
         for y in range(Y):
             for k in range(Z):
                 f[k] = a[x, y, k]
-            _envelope(f[:Z], d[:Z], v, z)
+            _envelope(f, d, v, z)
             for k in range(Z):
                 a[x, y, k] = d[k]
 
@@ -75,13 +77,8 @@ def _envelope_lines(a, f, d, v, z):
 def squared_edt(features):
     """Squared distance ``(x, y, z)`` float64 from every voxel to the nearest ``True`` voxel
     of ``features`` (``inf`` everywhere when there is none)."""
-    X, Y, Z = features.shape
-    n = max(X, max(Y, Z))
     out = np.where(features, 0.0, _FAR)
-    f, d = np.empty(n), np.empty(n)
-    v, z = np.empty(n, np.int64), np.empty(n + 1)
-    _envelope_lines(out, f, d, v, z)                        # along z
-    _envelope_lines(out.transpose(0, 2, 1), f, d, v, z)     # along y
-    _envelope_lines(out.transpose(1, 2, 0), f, d, v, z)     # along x
+    _envelope_lines(out)                        # along z
+    _envelope_lines(out.transpose(0, 2, 1))     # along y
+    _envelope_lines(out.transpose(1, 2, 0))     # along x
     return out
-
