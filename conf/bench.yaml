@@ -14,6 +14,10 @@ data: null
 exclude: []
 # Pipeline configs (conf/pipeline/<name>.yaml) to compare, or `all`.
 pipelines: all
+# Primitive budgets to sweep, e.g. [8,16,32,null] (null: no budget): every pipeline runs
+# once per budget, reported as `<pipeline>@K`, with plots/budget_iou.png (mean IoU against
+# mean N). null: the one top-level max_primitives.
+budgets: null
 # The benchmark folder: results.csv, summary.md, plots/, contact_sheet.png, runs/.
 # Rerunning into the same folder replaces its results (the stage cache makes it quick).
 out: outputs/bench/${now:%Y-%m-%d_%H-%M-%S}
@@ -56,6 +60,7 @@ hydra:
         data=...                  a folder (searched recursively), a glob, a file or a list of them
         exclude=[reference/*]     fnmatch patterns on mesh names to leave out
         pipelines=all             pipeline configs to compare
+        budgets=[8,16,null]       each pipeline once per primitive budget (null: none)
         out=DIR                   results.csv, summary.md, plots/, contact_sheet.png, runs/
         hydra/launcher=bench_ray  or bench_slurm: run the jobs on a Ray cluster or on SLURM
         any lightsq option        applies to every job (stage.voxelize.resolution=64 ...)
@@ -64,11 +69,13 @@ hydra:
       $APP_CONFIG_GROUPS
   sweep:
     dir: ${lightsq.abspath:${out},${hydra.runtime.cwd}}
-    subdir: runs/${hydra.runtime.choices.pipeline}/${lightsq.slug:${mesh}}
+    subdir: runs/${lightsq.label:${hydra.runtime.choices.pipeline},${max_primitives}}/${lightsq.slug:${mesh}}
   sweeper:
     params:
       # Pipeline-major order: the second pipeline on a mesh finds voxelize in the cache.
       pipeline: ${lightsq.sweep_pipelines:${pipelines}}
+      # Budget before mesh: a mesh's later budgets find every stage before budget cached.
+      max_primitives: ${lightsq.sweep_budgets:${budgets},${max_primitives}}
       mesh: ${lightsq.sweep_meshes:${data},${exclude}}
   callbacks:
     bench_report:

@@ -1,7 +1,7 @@
 """The Hydra callback of ``lightsq-bench``: set-up and report around the multirun.
 
 ``on_multirun_start`` (in the launching process, before any job) works out the job list
-from the sweep the way Hydra's basic sweeper will (``pipeline x mesh``), refuses extra
+from the sweep the way Hydra's basic sweeper will (``pipeline x mesh x budget``), refuses extra
 sweep axes (their jobs would share run folders), writes ``bench.json`` and starts the
 progress line. ``on_multirun_end`` stops it, gathers every job's row (a job that did not
 report is a ``failed`` row) and writes the report; failed jobs are a warning, not an error:
@@ -19,11 +19,11 @@ from pathlib import Path
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from lightsq.bench import resolvers  # noqa: F401  (registers lightsq.* resolvers)
+from lightsq.bench import resolvers  # also registers the lightsq.* resolvers
 from lightsq.bench.progress import Progress
 
 log = logging.getLogger("lightsq.bench")
-SWEPT = ("pipeline", "mesh")
+SWEPT = ("pipeline", "mesh", "max_primitives")
 
 
 class BenchError(ValueError):
@@ -31,7 +31,8 @@ class BenchError(ValueError):
 
 
 def sweep_jobs(config: DictConfig) -> list[tuple[str, str]]:
-    """``(pipeline, mesh)`` for every job of the multirun, in launch order."""
+    """``(label, mesh)`` for every job of the multirun, in launch order; the label is the
+    pipeline, ``<pipeline>@K`` with a budget (:func:`lightsq.bench.resolvers.label`)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     params = [f"{k}={v}" for k, v in (config.hydra.sweeper.params or {}).items()]
@@ -41,7 +42,7 @@ def sweep_jobs(config: DictConfig) -> list[tuple[str, str]]:
         key = ov.get_key_element()
         if ov.is_sweep_override():
             if key not in SWEPT:
-                raise BenchError(f"'{ov.input_line}': lightsq-bench sweeps meshes x pipelines only "
+                raise BenchError(f"'{ov.input_line}': lightsq-bench sweeps meshes x pipelines x budgets only "
                                  "(a list value needs brackets, e.g. data=[a,b]; to compare "
                                  "settings, make a pipeline config or run the bench twice)")
             values[key] = [_text(v) for v in ov.sweep_iterator()]
@@ -50,7 +51,8 @@ def sweep_jobs(config: DictConfig) -> list[tuple[str, str]]:
     if not values.get("mesh"):
         raise BenchError("no meshes to sweep (hydra.sweeper.params.mesh is empty)")
     pipelines = values.get("pipeline") or [str(config.hydra.runtime.choices.pipeline)]
-    return [(p, m) for p in pipelines for m in values["mesh"]]
+    budgets = values.get("max_primitives") or [str(config.get("max_primitives"))]
+    return [(resolvers.label(p, k), m) for p in pipelines for k in budgets for m in values["mesh"]]
 
 
 def _n(n: int, word: str) -> str:

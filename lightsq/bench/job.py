@@ -215,12 +215,15 @@ def _write_json(path: Path, obj) -> None:
 
 
 def run_bench_job(cfg: DictConfig) -> dict:
-    """Hydra task function: one (mesh, pipeline) job of the sweep."""
+    """Hydra task function: one (mesh, pipeline, budget) job of the sweep."""
     from hydra.core.hydra_config import HydraConfig
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
-    row = execute(cfg, run_dir, Path(hc.runtime.cwd), pipeline=hc.runtime.choices.get("pipeline"),
+    from lightsq.bench.resolvers import label
+
+    row = execute(cfg, run_dir, Path(hc.runtime.cwd),
+                  pipeline=label(hc.runtime.choices.get("pipeline"), cfg.get("max_primitives")),
                   keep={f"{hc.job.name}.log"})
     status = row["status"] + (f": {row['reason']}" if row["reason"] else "")
     log.info("%s x %s: %s (%.1f s)", row["mesh"], row["pipeline"], status, row.get("wall_s") or 0.0)

@@ -2,7 +2,9 @@
 
 * ``box_<metric>.png``: one box per pipeline for each of CD, EMD, Voxel-IoU, OR and N;
 * ``seconds_per_stage.png``: each pipeline's mean seconds per stage, stacked;
-* ``n_vs_iou.png``: N against Voxel-IoU, one point per (mesh, pipeline).
+* ``n_vs_iou.png``: N against Voxel-IoU, one point per (mesh, pipeline);
+* ``budget_iou.png`` (when budgets were swept): each pipeline's mean Voxel-IoU against its
+  mean N, one point per budget (``<pipeline>@K``, and the pipeline without one).
 """
 
 from __future__ import annotations
@@ -67,7 +69,36 @@ def write_plots(folder: Path, rows: Sequence[dict], pipelines: Sequence[str]) ->
     if ok:
         ax.legend(fontsize="small")
     written.append(_save(fig, folder / "n_vs_iou.png", plt))
+    curves = budget_curves(by_pipe)
+    if curves:
+        fig, ax = plt.subplots(figsize=(5.0, 3.8))
+        for base, pts in curves.items():
+            ax.plot([n for _, n, _ in pts], [iou for _, _, iou in pts], marker="o", label=base)
+            for k, n, iou in pts:
+                ax.annotate("none" if k is None else str(k), (n, iou), fontsize="x-small",
+                            textcoords="offset points", xytext=(4, -8))
+        ax.set_xlabel("mean N (primitives)")
+        ax.set_ylabel("mean Voxel-IoU")
+        ax.set_title("IoU against the primitive budget")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+        written.append(_save(fig, folder / "budget_iou.png", plt))
     return written
+
+
+def budget_curves(by_pipe: dict) -> dict:
+    """``{pipeline: [(K or None, mean N, mean IoU), ...]}`` by increasing mean N, for the
+    pipelines run with at least one budget (labels ``<pipeline>@K``); a label whose rows
+    have no finite N or IoU is left out."""
+    groups: dict = {}
+    for label, rows in by_pipe.items():
+        base, _, k = label.partition("@")
+        n, iou = finite(r.get("N") for r in rows), finite(r.get("iou") for r in rows)
+        if n and iou:
+            groups.setdefault(base, []).append((int(k) if k else None, statistics.fmean(n),
+                                                statistics.fmean(iou)))
+    return {b: sorted(pts, key=lambda p: p[1]) for b, pts in groups.items()
+            if any(k is not None for k, _, _ in pts)}
 
 
 def _save(fig, path: Path, plt) -> Path:

@@ -5,8 +5,12 @@
 * ``pipeline: ${lightsq.sweep_pipelines:${pipelines}}`` -> ``carve,mps``;
 * ``mesh: ${lightsq.sweep_meshes:${data},${exclude}}`` -> ``'a.ply','b/c.glb'``, largest
   file first so that the longest jobs start first and the sweep ends sooner;
+* ``max_primitives: ${lightsq.sweep_budgets:${budgets},${max_primitives}}`` -> ``8,16,null``
+  (``budgets``, or the one ``max_primitives`` when there is no list);
 
-and the run folders use ``${lightsq.slug:${mesh}}`` and ``${lightsq.abspath:...}``.
+and the run folders use ``${lightsq.label:${pipeline},${max_primitives}}`` (``lightsq@16``:
+a budgeted run is reported as a pipeline of its own), ``${lightsq.slug:${mesh}}`` and
+``${lightsq.abspath:...}``.
 Registered on import (the Hydra task function and the callbacks import this module, so
 launcher workers have them too).
 """
@@ -50,6 +54,38 @@ def sweep_pipelines(pipelines) -> str:
     return ",".join(pipeline_names(_plain(pipelines)))
 
 
+def budget_values(budgets, max_primitives=None) -> list[int | None]:
+    """The budgets to sweep: ``budgets`` (a list of K, ``null`` for none), else the one
+    ``max_primitives``; each K an integer of at least 1."""
+    values = _plain(budgets)
+    if values is None:
+        values = [_plain(max_primitives)]
+    elif not isinstance(values, (list, tuple)):
+        values = [values]
+    if not values:
+        raise ValueError("budgets=[]: give at least one budget (or null for none)")
+    out = []
+    for k in values:
+        if k is None or str(k).lower() in ("null", "none"):
+            out.append(None)
+            continue
+        if isinstance(k, bool) or not str(k).isdigit() or int(k) < 1:
+            raise ValueError(f"budgets: {k!r} is not a primitive budget (an integer of at least 1, "
+                             "or null for none)")
+        out.append(int(k))
+    return list(dict.fromkeys(out))
+
+
+def sweep_budgets(budgets, max_primitives=None) -> str:
+    return ",".join("null" if k is None else str(k) for k in budget_values(budgets, max_primitives))
+
+
+def label(pipeline, max_primitives=None) -> str:
+    """A job's name in the report: the pipeline, with ``@K`` when it ran with a budget."""
+    k = _plain(max_primitives)
+    return str(pipeline) if k is None or str(k).lower() in ("null", "none") else f"{pipeline}@{k}"
+
+
 def abspath(path, base) -> str:
     return str(Path(base, os.path.expanduser(str(path))).resolve())
 
@@ -62,6 +98,8 @@ def register() -> None:
     """Register the ``lightsq.*`` resolvers (idempotent)."""
     for name, fn in (("lightsq.sweep_meshes", sweep_meshes),
                      ("lightsq.sweep_pipelines", sweep_pipelines),
+                     ("lightsq.sweep_budgets", sweep_budgets),
+                     ("lightsq.label", label),
                      ("lightsq.slug", lambda name: slug(str(name))),
                      ("lightsq.abspath", abspath)):
         if not OmegaConf.has_resolver(name):

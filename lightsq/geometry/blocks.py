@@ -5,8 +5,8 @@ against the whole shape carved by all the others (Eq. 7).
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
+from . import edt
 from . import superquadric as sq
 from .carve import carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
@@ -32,8 +32,8 @@ def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: i
     hi = np.minimum(np.max(idx, axis=1) + 1 + pad, grid.resolution)
     sl = tuple(slice(a, b) for a, b in zip(lo, hi))
     mask = labels[sl] == label
-    inside = ndimage.distance_transform_edt(mask)
-    outside = ndimage.distance_transform_edt(~mask)
+    inside = np.sqrt(edt.squared_edt(~mask))      # SciPy's distance_transform_edt, exactly
+    outside = np.sqrt(edt.squared_edt(mask))
     occ = np.where(mask, -(inside - 0.5), outside - 0.5) * grid.voxel
     return np.maximum(occ, sdf[sl]).astype(np.float32), tuple(lo), tuple(hi)
 

@@ -12,7 +12,7 @@ parabolas, one per axis, give it exactly (integer squared distances, exact in fl
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _FAR = np.inf
 
@@ -57,18 +57,16 @@ def _envelope(f, d, v, z):
         d[q] = (q - p) * (q - p) + f[p]
 
 
-@njit(cache=True, parallel=True)
-def _envelope_lines(a):
+@njit(cache=True)
+def _envelope_lines(a, f, d, v, z):
     """:func:`_envelope` of every line of ``a`` along its last axis, in place (``a`` may be
-    a transposed view); the planes ``a[x]`` in parallel, each line on its own."""
+    a transposed view)."""
     X, Y, Z = a.shape
-    for x in prange(X):
-        f, d = np.empty(Z), np.empty(Z)
-        v, z = np.empty(Z, np.int64), np.empty(Z + 1)
+    for x in range(X):
         for y in range(Y):
             for k in range(Z):
                 f[k] = a[x, y, k]
-            _envelope(f, d, v, z)
+            _envelope(f[:Z], d[:Z], v, z)
             for k in range(Z):
                 a[x, y, k] = d[k]
 
@@ -77,8 +75,13 @@ def _envelope_lines(a):
 def squared_edt(features):
     """Squared distance ``(x, y, z)`` float64 from every voxel to the nearest ``True`` voxel
     of ``features`` (``inf`` everywhere when there is none)."""
+    X, Y, Z = features.shape
+    n = max(X, max(Y, Z))
     out = np.where(features, 0.0, _FAR)
-    _envelope_lines(out)                        # along z
-    _envelope_lines(out.transpose(0, 2, 1))     # along y
-    _envelope_lines(out.transpose(1, 2, 0))     # along x
+    f, d = np.empty(n), np.empty(n)
+    v, z = np.empty(n, np.int64), np.empty(n + 1)
+    _envelope_lines(out, f, d, v, z)                        # along z
+    _envelope_lines(out.transpose(0, 2, 1), f, d, v, z)     # along y
+    _envelope_lines(out.transpose(1, 2, 0), f, d, v, z)     # along x
     return out
+

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from . import sqkernels
 from .fit import SQState, box_of
@@ -76,13 +76,32 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi, cutoff):
     d2 = np.full(n, np.inf)
     a1 = np.full(n, -1, np.int64)
     a2 = np.full(n, -1, np.int64)
-    inv_a = np.exp(-LA)
+    first = np.empty((m, 3), np.int64)
+    end = np.empty((m, 3), np.int64)
     for k in range(m):
-        c_lo, c_hi, bounded = sqkernels.bound_constants(E[k, 0], E[k, 1])
-        first, end = sqkernels.index_box(lo[k], hi[k], voxel, at.shape[0])
-        for gi in range(first[0], end[0]):
-            for gj in range(first[1], end[1]):
-                for gk in range(first[2], end[2]):
+        first[k], end[k] = sqkernels.index_box(lo[k], hi[k], voxel, at.shape[0])
+    _nearest_by_slab(points, at, E, LA, Rs, Ts, lo, hi, cutoff, first, end, d1, a1, d2, a2)
+    return d1, a1, d2, a2
+
+
+@njit(cache=True, parallel=True)
+def _nearest_by_slab(points, at, E, LA, Rs, Ts, lo, hi, cutoff, first, end, d1, a1, d2, a2):
+    """:func:`_two_nearest`'s loop, the grid's ``x`` slabs in parallel: a point lies in one
+    slab, where it sees the primitives in index order, so the result is the sequential
+    one. The iterations visit the even slabs, then the odd ones: split into contiguous
+    runs per thread, each thread gets slabs from all over the shape, whose work varies
+    along ``x``."""
+    inv_a = np.exp(-LA)
+    R = at.shape[0]
+    half = (R + 1) // 2
+    for j in prange(R):
+        gi = 2 * j if j < half else 2 * (j - half) + 1
+        for k in range(E.shape[0]):
+            if gi < first[k, 0] or gi >= end[k, 0]:
+                continue
+            c_lo, c_hi, bounded = sqkernels.bound_constants(E[k, 0], E[k, 1])
+            for gj in range(first[k, 1], end[k, 1]):
+                for gk in range(first[k, 2], end[k, 2]):
                     i = at[gi, gj, gk]
                     if i < 0:
                         continue
@@ -91,18 +110,18 @@ def _two_nearest(points, at, voxel, E, LA, Rs, Ts, lo, hi, cutoff):
                             or z < lo[k, 2] or z > hi[k, 2]):
                         continue
                     if bounded and min(d2[i], cutoff) < np.inf:
-                        below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1], inv_a[k],
-                                                           c_lo, c_hi, Rs[k], Ts[k])
+                        below, _ = sqkernels.radial_bounds(x, y, z, E[k, 0], E[k, 1],
+                                                           inv_a[k], c_lo, c_hi, Rs[k], Ts[k])
                         below -= 1e-7 * (abs(below) + 1.0)
                         if below > d2[i] or below >= cutoff:
                             continue
-                    d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k], Ts[k])
+                    d = sqkernels.point_radial_sdf(x, y, z, E[k, 0], E[k, 1], LA[k], Rs[k],
+                                                   Ts[k])
                     if d < d1[i]:
                         d2[i], a2[i] = d1[i], a1[i]
                         d1[i], a1[i] = d, k
                     elif d < d2[i]:
                         d2[i], a2[i] = d, k
-    return d1, a1, d2, a2
 
 
 class _Union:

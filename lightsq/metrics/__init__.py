@@ -22,6 +22,7 @@ evaluation frame.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,18 +110,23 @@ def score(reference: Reference, mesh_inside: np.ndarray, primitives: Sequence[Pr
     mesh_inside = np.asarray(mesh_inside, dtype=bool)
     if mesh_inside.shape != grid.shape:
         raise ValueError(f"mesh_inside has shape {mesh_inside.shape}, grid is {grid.shape}")
-    counts = coverage_counts(primitives, grid)
-    out = {"N": len(primitives), "iou": mask_iou(mesh_inside, counts > 0),
-           "overlap_rate": overlap_rate(counts)}
+    out = {"N": len(primitives)}
     pv, pf = tessellate_all(primitives)
-    if len(pf) == 0:
-        out.update(cd=float("inf"), emd=float("inf"))
-        return out
-    # Normalized p -> input x = center + scale R p -> evaluation frame (x - c) / h.
-    c, h = reference.center, reference.half
-    pv = (frame.to_world(pv) - c) / h
-    a = reference.points
-    b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
-    out["cd"] = chamfer_distance(a, b)
-    out["emd"] = earth_movers_distance(a, b, n=N_POINTS_EMD, seed=seed)
+    with ThreadPoolExecutor(1) as pool:
+        emd = None
+        if len(pf):
+            # Normalized p -> input x = center + scale R p -> evaluation frame (x - c) / h.
+            c, h = reference.center, reference.half
+            pv = (frame.to_world(pv) - c) / h
+            a = reference.points
+            b = visible_surface_points(pv, pf, n_points=N_POINTS_CD, seed=seed + 1)
+            # The EMD's solver releases the GIL: it runs while the rest is measured.
+            emd = pool.submit(earth_movers_distance, a, b, N_POINTS_EMD, seed)
+        counts = coverage_counts(primitives, grid)
+        out.update(iou=mask_iou(mesh_inside, counts > 0), overlap_rate=overlap_rate(counts))
+        if emd is None:
+            out.update(cd=float("inf"), emd=float("inf"))
+            return out
+        out["cd"] = chamfer_distance(a, b)
+        out["emd"] = emd.result()
     return out

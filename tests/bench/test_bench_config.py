@@ -50,7 +50,7 @@ def test_pipelines_are_checked_against_the_configs(data):
 def test_extra_sweep_axes_are_refused(data):
     cfg = _compose([f"data={data}"])
     cfg.hydra.overrides.task = ["stage.voxelize.resolution=32,64"]
-    with pytest.raises(BenchError, match="sweeps meshes x pipelines only"):
+    with pytest.raises(BenchError, match="sweeps meshes x pipelines x budgets only"):
         sweep_jobs(cfg)
 
 
@@ -66,3 +66,27 @@ def test_launcher_configs_instantiate(data, launcher, target):
     if launcher == "bench_slurm":
         assert obj.params["cpus_per_task"] == 1 and obj.params["mem_gb"] == 8
         assert obj.params["submitit_folder"].endswith(".submitit/%j")
+
+
+def test_budgets_sweep_each_pipeline_once_per_budget(data):
+    cfg = _compose([f"data={data}", "pipelines=[carve,mps]", "exclude=[reference/*]",
+                    "budgets=[8,null,16]"])
+    assert cfg.hydra.sweeper.params.max_primitives == "8,null,16"
+    jobs = sweep_jobs(cfg)
+    assert len(jobs) == 12
+    assert jobs[:4] == [("carve@8", "big.ply"), ("carve@8", "small.ply"),
+                        ("carve", "big.ply"), ("carve", "small.ply")]
+    assert {label for label, _ in jobs} == {"carve", "carve@8", "carve@16", "mps", "mps@8", "mps@16"}
+    # Without a list, the one top-level budget: its label says so, its folder differs.
+    one = _compose([f"data={data}", "pipelines=[carve]", "max_primitives=16"])
+    assert one.hydra.sweeper.params.max_primitives == "16"
+    assert {label for label, _ in sweep_jobs(one)} == {"carve@16"}
+    none = _compose([f"data={data}", "pipelines=[carve]"])
+    assert {label for label, _ in sweep_jobs(none)} == {"carve"}
+
+
+@pytest.mark.parametrize("bad", ["[0]", "[x]", "[]", "[1.5]"])
+def test_a_budget_is_a_positive_integer(data, bad):
+    cfg = _compose([f"data={data}", f"budgets={bad}"])
+    with pytest.raises(Exception, match="budget"):
+        OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)

@@ -44,3 +44,24 @@ def test_render_has_counts_rate_subsets_and_failures():
     assert "Wall time 1 h 00 min 00 s" in text and "meshes per hour (joblib launcher, 2 workers)" in text
     assert "## set0/" in text and "## set1/" in text
     assert "## Failed jobs" in text
+
+
+def test_budget_runs_make_one_curve_per_pipeline(tmp_path):
+    from lightsq.bench.plots import budget_curves, write_plots
+
+    rows = [_row(label, m, 0.05, 0.06, iou, 1.0, n, 1.0)
+            for label, m, iou, n in [("lightsq@8", "m1", 0.70, 8), ("lightsq@8", "m2", 0.74, 7),
+                                     ("lightsq@16", "m1", 0.80, 16), ("lightsq@16", "m2", 0.82, 15),
+                                     ("lightsq", "m1", 0.85, 60), ("lightsq", "m2", 0.87, 70),
+                                     ("mps", "m1", 0.90, 50), ("mps", "m2", 0.88, 52)]]
+    labels = ["lightsq", "lightsq@8", "lightsq@16", "mps"]
+    by = {p: [r for r in rows if r["pipeline"] == p] for p in labels}
+    curves = budget_curves(by)
+    # mps ran without a budget only: no curve; lightsq's points by increasing mean N.
+    assert list(curves) == ["lightsq"]
+    assert [k for k, _, _ in curves["lightsq"]] == [8, 16, None]
+    assert [round(n, 1) for _, n, _ in curves["lightsq"]] == [7.5, 15.5, 65.0]
+    assert [round(i, 2) for _, _, i in curves["lightsq"]] == [0.72, 0.81, 0.86]
+    names = {p.name for p in write_plots(tmp_path, rows, labels)}
+    assert "budget_iou.png" in names and (tmp_path / "budget_iou.png").stat().st_size > 0
+    assert "budget_iou.png" not in {p.name for p in write_plots(tmp_path / "none", rows[4:], ["lightsq", "mps"])}
