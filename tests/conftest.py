@@ -23,4 +23,11 @@ def shared_data():
 @pytest.fixture(autouse=True, scope="session")
 def _single_blas_thread():
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        # One worker per core: kernels on one thread each (in here and in the runs the
+        # tests start), or the workers' OpenMP threads wait on each other's cores.
+        import numba
+
+        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+        numba.set_num_threads(1)
     yield
