@@ -13,7 +13,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..geometry.budget import BudgetConfig, reduce_to_budget
-from ..geometry.fit import FitConfig
+from ..geometry.fit import FitConfig, SQState
+from ..geometry.joint import JointConfig, refine_joint
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
@@ -27,18 +28,26 @@ class GreedyBudget(Stage):
     ``reach`` (voxels): merge only primitives this close; ``max_fits``: new merge fits per
     step; ``fit``: the merged primitives' fit settings. A merged primitive keeps the stage
     and category of the source listed first. Primitives are renumbered ``0..N-1`` in the order of their first source.
+
+    When the budget removed any, the kept primitives are then refined together
+    (:func:`~lightsq.geometry.joint.refine_joint`, ``refine_iterations`` steps, 0: none;
+    ``overlap_weight`` its lambda), every one of them moving, structural ones included:
+    the few that are left stand for the whole shape, and each merge or drop leaves room
+    its neighbours can take.
     """
 
     inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
     # 2: the fit settings as one FitConfig parameter (the same results); 3: the compiled
-    # fitting loop, its damping floored
-    version = 3
+    # fitting loop, its damping floored; 4: the joint refinement of what is kept
+    version = 4
 
     max_primitives: int | None = None
     fit: FitConfig = field(default_factory=FitConfig)
     reach: float = 2.0
     max_fits: int = 4
+    refine_iterations: int = 8
+    overlap_weight: float = 10.0
 
     def __call__(self, unbudgeted_primitives, sdf, grid):
         prims = tuple(unbudgeted_primitives)
@@ -47,10 +56,18 @@ class GreedyBudget(Stage):
         cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits)
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
+            refine = self.refine_iterations > 0 and len(kept) < len(prims)
+            if refine:
+                joint = JointConfig(self.refine_iterations, self.overlap_weight,
+                                    move_structural=True)
+                states = refine_joint([SQState(np.array(s, float), np.log(a), np.array(R, float),
+                                               np.array(t, float)) for (s, a, R, t), _ in kept],
+                                      np.asarray(sdf), grid, joint)
+                kept = [(state.params(), sources) for state, (_, sources) in zip(states, kept)]
         out = []
         for params, sources in kept:
             first = prims[sources[0]]
-            if len(sources) == 1:
+            if len(sources) == 1 and not refine:
                 out.append(dataclasses.replace(first, id=len(out)))
             else:
                 out.append(Primitive.make(len(out), *params, stage=first.stage,

@@ -85,3 +85,19 @@ def test_stage_passes_through_without_a_budget_and_renumbers_with_one(table_piec
     out = GreedyBudget(max_primitives=2, fit=FitConfig(n_iter=4))(prims, sdf, GRID)["primitives"]
     assert [p.id for p in out] == list(range(len(out))) and len(out) <= 2
     assert {p.stage for p in out} == {"block"}
+
+
+def test_what_the_budget_keeps_is_then_refined_together():
+    # An L of two boxes, abstracted by the two shrunk (the gap they leave is missed) and a
+    # small third one inside the first: the budget of two drops the third, then the two
+    # kept are refined together and grow into what they missed.
+    legs = [shapes.part([0.2, 0.2], [0.5, 0.2, 0.2], [-0.2, 0.0, 0.0]),
+            shapes.part([0.2, 0.2], [0.2, 0.5, 0.2], [0.5, 0.3, 0.0])]
+    sdf = _sdf(legs)
+    shrunk = [(s, 0.8 * a, R, t) for s, a, R, t in legs]
+    stray = shapes.part([1.0, 1.0], [0.1, 0.1, 0.1], [-0.2, 0.0, 0.0])
+    prims = tuple(Primitive.make(i, *p, stage="fill") for i, p in enumerate(shrunk + [stray]))
+    plain = GreedyBudget(max_primitives=2, fit=FIT, refine_iterations=0)(prims, sdf, GRID)["primitives"]
+    joint = GreedyBudget(max_primitives=2, fit=FIT)(prims, sdf, GRID)["primitives"]
+    assert len(joint) == len(plain) == 2
+    assert voxel_iou(sdf < 0, joint, GRID) > voxel_iou(sdf < 0, plain, GRID) + 0.05

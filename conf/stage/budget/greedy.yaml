@@ -7,3 +7,7 @@ max_primitives: ${max_primitives}
 fit: ${fit}
 reach: 2.0     # merge only primitives this close (voxels)
 max_fits: 4    # new merge fits per step (the likeliest cheap merges first)
+# Then the kept primitives are refined together, every one moving (lightsq/geometry/joint.py),
+# when the budget removed any: steps (0: none) and the overlap penalty's weight.
+refine_iterations: 8
+overlap_weight: 10.0
