@@ -32,4 +32,22 @@ if ! .venv/bin/python -m pip install -q -e '.[test,bench,ray,slurm,coacd,physics
     echo "setup: pip install failed (full log: .venv/pip.log)" >&2
     exit 1
 fi
+# Compile the numba kernels now, once per machine (cached beside the modules), so neither the
+# first run nor each test worker waits for them: the sample through the two pipelines that
+# use them all, side by side, on a small grid.
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
+pids=()
+for pipeline in lightsq mps; do
+    .venv/bin/lightsq pipeline=$pipeline stage.voxelize.resolution=24 preview=false quiet=true \
+        hydra.run.dir="$scratch/$pipeline" >"$scratch/$pipeline.log" 2>&1 &
+    pids+=($!)
+done
+for i in "${!pids[@]}"; do
+    if ! wait "${pids[$i]}"; then
+        cat "$scratch"/*.log >&2
+        echo "setup: the first run of the installed package failed" >&2
+        exit 1
+    fi
+done
 touch .venv/.installed
