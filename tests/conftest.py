@@ -10,6 +10,11 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 SHARED_DATA = REPO.parent / "shared" / "data"
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # One worker per core: the kernels run on one thread in each, and in the runs the tests
+    # start, or the workers' OpenMP threads wait on each other's cores. Set before numba is
+    # imported: it reads this once and refuses another value once its threads run.
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
 @pytest.fixture(scope="session")
@@ -23,11 +28,4 @@ def shared_data():
 @pytest.fixture(autouse=True, scope="session")
 def _single_blas_thread():
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        # One worker per core: kernels on one thread each (in here and in the runs the
-        # tests start), or the workers' OpenMP threads wait on each other's cores.
-        import numba
-
-        os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-        numba.set_num_threads(1)
     yield

@@ -1,5 +1,9 @@
 """The compiled superquadric kernels against the numpy reference formulation."""
 
+import os
+import subprocess
+import sys
+
 import numba
 import numpy as np
 import pytest
@@ -101,8 +105,16 @@ def test_radial_bounds_hold_for_every_exponent():
     assert skipped > 0.5 * 40 * 300          # the bounds do rule most points off a shell
 
 
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two threads")
 def test_results_do_not_depend_on_the_threads():
+    # In a process of its own with two threads (the suite's workers run kernels on one).
+    env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
+    res = subprocess.run([sys.executable, __file__], env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "threads agree" in res.stdout
+
+
+def _compare_thread_counts():
     # Parallel loops write per point and sum in point order on one thread: with one or
     # two threads, and point by point below the parallel threshold, every bit agrees.
     shape, scale, R, t, _ = next(_cases())
@@ -126,14 +138,11 @@ def test_results_do_not_depend_on_the_threads():
                 sqkernels.clamped_cost(pts, *args, target, lam, tau)[1],
                 *sqkernels.shell(sdf, lo, hi, 2.0 / 48, *args, 0.05))
 
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = everything()
-        numba.set_num_threads(2)
-        two = everything()
-    finally:
-        numba.set_num_threads(before)
+    assert numba.config.NUMBA_NUM_THREADS == 2
+    numba.set_num_threads(1)
+    one = everything()
+    numba.set_num_threads(2)
+    two = everything()
     assert len(two[-3]) > sqkernels.PARALLEL_MIN      # the shell has points to share out
     for a, b in zip(one, two):
         np.testing.assert_array_equal(a, b)
@@ -141,3 +150,8 @@ def test_results_do_not_depend_on_the_threads():
     small = sqkernels.PARALLEL_MIN // 2
     chunks = [sqkernels.radial_sdf(pts[i:i + small], *args) for i in range(0, n, small)]
     np.testing.assert_array_equal(np.concatenate(chunks), two[0])
+    print("threads agree")
+
+
+if __name__ == "__main__":
+    _compare_thread_counts()
