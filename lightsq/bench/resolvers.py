@@ -57,9 +57,9 @@ def sweep_pipelines(pipelines) -> str:
 def budget_values(budgets, max_primitives=None) -> list[int | None]:
     """The budgets to sweep: ``budgets`` (a list of K, ``null`` for none), else the one
     ``max_primitives``; each K an integer of at least 1."""
-    values = _plain(budgets)
+    values, name = _plain(budgets), "budgets"
     if values is None:
-        values = [_plain(max_primitives)]
+        values, name = [_plain(max_primitives)], "max_primitives"
     elif not isinstance(values, (list, tuple)):
         values = [values]
     if not values:
@@ -70,7 +70,7 @@ def budget_values(budgets, max_primitives=None) -> list[int | None]:
             out.append(None)
             continue
         if isinstance(k, bool) or not str(k).isdigit() or int(k) < 1:
-            raise ValueError(f"budgets: {k!r} is not a primitive budget (an integer of at least 1, "
+            raise ValueError(f"{name}: {k!r} is not a primitive budget (an integer of at least 1, "
                              "or null for none)")
         out.append(int(k))
     return list(dict.fromkeys(out))

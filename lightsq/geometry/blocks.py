@@ -32,7 +32,10 @@ def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: i
     hi = np.minimum(np.max(idx, axis=1) + 1 + pad, grid.resolution)
     sl = tuple(slice(a, b) for a, b in zip(lo, hi))
     mask = labels[sl] == label
-    inside = np.sqrt(edt.squared_edt(~mask))      # SciPy's distance_transform_edt, exactly
+    # SciPy's distance_transform_edt, exactly; but for a part filling its whole box (no
+    # background voxel): inf here, where SciPy gives meaningless finite distances, so the
+    # shape's own SDF decides there.
+    inside = np.sqrt(edt.squared_edt(~mask))
     outside = np.sqrt(edt.squared_edt(mask))
     occ = np.where(mask, -(inside - 0.5), outside - 0.5) * grid.voxel
     return np.maximum(occ, sdf[sl]).astype(np.float32), tuple(lo), tuple(hi)

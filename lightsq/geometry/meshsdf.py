@@ -27,6 +27,9 @@ larger hole) each voxel takes the side of its own. The tests (:mod:`lightsq.geom
   -1/4) on more than ``AMBIGUOUS_SHARE`` of a probe of the first points, which no
   coherently oriented surface gives, holes or not: the faces could not be oriented (a
   triangle soup), and the ray vote decides.
+
+Whichever test decided, no voxel beyond the surface's convex hull (bounded by its extents
+along 13 directions) stays inside (:func:`clip_to_extents`).
 """
 
 from __future__ import annotations
@@ -292,7 +295,43 @@ def signed_distance(vertices: np.ndarray, faces: np.ndarray, grid: Grid, sign: s
         inside[beyond] = _far_side(beyond, source[beyond])
     if sdf_at.sign_used == "winding":
         _settle_cavities(inside, sdf_at, grid)
+    clip_to_extents(inside, sdf_at.vertices, grid)
     return _signed(cps, inside, grid.voxel), sdf_at.sign_used
+
+
+#: The cube's 3 axes, 6 face diagonals and 4 body diagonals: a surface's extents along
+#: them bound the 26-sided polytope (a 26-DOP) that holds its convex hull.
+_EXTENT_DIRECTIONS = np.array([(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, -1, 0), (1, 0, 1),
+                               (1, 0, -1), (0, 1, 1), (0, 1, -1), (1, 1, 1), (1, 1, -1),
+                               (1, -1, 1), (-1, 1, 1)], float)
+
+
+def clip_to_extents(inside: np.ndarray, vertices: np.ndarray, grid: Grid) -> int:
+    """Turn outside every inside voxel whose centre lies beyond the surface's extents along
+    :data:`_EXTENT_DIRECTIONS` (in place); returns how many.
+
+    Whatever the test, a point outside a surface's convex hull is outside the surface: a
+    closed surface's interior lies in its hull, and from beyond the hull an open one spans
+    less than a half-space's solid angle (generalized winding number below 1/2). Far
+    regions can still come out inside: the ray-parity vote of a triangle soup (on a
+    development chair that cannot be oriented, half of its "inside" voxels lay outside its
+    hull, filling grid corners the fill then covered), a leaky region whose voxels keep
+    their band sources' side. The polytope is a superset of the hull, so this moves no
+    voxel that a correct test would put inside; it is one projection per direction of the
+    inside voxels only.
+    """
+    idx = np.flatnonzero(inside)
+    if len(idx) == 0:
+        return 0
+    pts = grid.point_of(np.stack(np.unravel_index(idx, inside.shape), axis=1))
+    eps = 1e-6 * grid.voxel
+    beyond = np.zeros(len(idx), bool)
+    for d in _EXTENT_DIRECTIONS / np.linalg.norm(_EXTENT_DIRECTIONS, axis=1, keepdims=True):
+        extent = vertices @ d
+        along = pts @ d
+        beyond |= (along < extent.min() - eps) | (along > extent.max() + eps)
+    inside.reshape(-1)[idx[beyond]] = False
+    return int(beyond.sum())
 
 
 def _settle_cavities(inside: np.ndarray, sdf_at: "MeshSDF", grid: Grid) -> None:

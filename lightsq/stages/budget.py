@@ -15,6 +15,8 @@ from threadpoolctl import threadpool_limits
 from ..geometry.budget import BudgetConfig, reduce_to_budget
 from ..geometry.fit import FitConfig, SQState
 from ..geometry.joint import JointConfig, refine_joint
+from ..geometry.occupancy import union_inside
+from ..metrics.volume import mask_iou
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
@@ -33,14 +35,16 @@ class GreedyBudget(Stage):
     (:func:`~lightsq.geometry.joint.refine_joint`, ``refine_iterations`` steps, 0: none;
     ``overlap_weight`` its lambda), every one of them moving, structural ones included:
     the few that are left stand for the whole shape, and each merge or drop leaves room
-    its neighbours can take.
+    its neighbours can take. The refined set is kept only if its voxel IoU is not lower
+    (the refinement minimizes its own truncated-SDF and overlap cost, not the IoU).
     """
 
     inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)
     outputs = (keys.PRIMITIVES,)
     # 2: the fit settings as one FitConfig parameter (the same results); 3: the compiled
-    # fitting loop, its damping floored; 4: the joint refinement of what is kept
-    version = 4
+    # fitting loop, its damping floored; 4: the joint refinement of what is kept; 5: kept
+    # only where it does not lower the IoU
+    version = 5
 
     max_primitives: int | None = None
     fit: FitConfig = field(default_factory=FitConfig)
@@ -63,7 +67,15 @@ class GreedyBudget(Stage):
                 states = refine_joint([SQState(np.array(s, float), np.log(a), np.array(R, float),
                                                np.array(t, float)) for (s, a, R, t), _ in kept],
                                       np.asarray(sdf), grid, joint)
-                kept = [(state.params(), sources) for state, (_, sources) in zip(states, kept)]
+                refined = [(state.params(), sources) for state, (_, sources) in zip(states, kept)]
+                # The refinement lowers its own cost (TSDF and overlap), not the IoU the
+                # budget ranks by: keep it only where the IoU does not fall.
+                interior = np.asarray(sdf) < 0
+                before, after = (mask_iou(union_inside([p for p, _ in ps], grid), interior)
+                                 for ps in (kept, refined))
+                refine = after >= before
+                if refine:
+                    kept = refined
         out = []
         for params, sources in kept:
             first = prims[sources[0]]

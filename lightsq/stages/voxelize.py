@@ -29,8 +29,9 @@ class Voxelize(Stage):
     outputs = (keys.FRAME, keys.GRID, keys.SDF, keys.TSDF)
     # 2: exact distances in a band, propagated beyond; winding-number sign; 3: enclosed
     # outside regions checked by the winding number; 4: the band by distance to the
-    # sampled voxels' cubes, and raster sweeps carry its closest points beyond
-    version = 4
+    # sampled voxels' cubes, and raster sweeps carry its closest points beyond; 5: no
+    # inside voxel beyond the surface's extents (meshsdf.clip_to_extents)
+    version = 5
 
     resolution: int = 100
     margin: float = 2.0

@@ -90,3 +90,13 @@ def test_a_budget_is_a_positive_integer(data, bad):
     cfg = _compose([f"data={data}", f"budgets={bad}"])
     with pytest.raises(Exception, match="budget"):
         OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)
+
+
+def test_a_budget_list_and_one_budget_are_refused_together(data):
+    # Hydra would let the command line's max_primitives replace every swept budget.
+    cfg = _compose([f"data={data}", "budgets=[8,16]", "max_primitives=32"])
+    with pytest.raises(BenchError, match="both given"):
+        sweep_jobs(cfg)
+    one = _compose([f"data={data}", "max_primitives=1.5"])
+    with pytest.raises(Exception, match="max_primitives: "):
+        OmegaConf.to_container(one.hydra.sweeper.params, resolve=True)

@@ -224,3 +224,33 @@ def test_other_band_seal_and_pass_settings_keep_the_distances(band, seal, passes
     radius = np.linalg.norm(GRID.centers(), axis=1).reshape(GRID.shape)
     clear = np.abs(radius - R) > 0.02
     np.testing.assert_array_equal((sdf < 0)[clear], (radius < R)[clear])
+
+
+def test_no_inside_voxel_lies_beyond_the_surface_extents():
+    v, f = _sphere()
+    inside = np.linalg.norm(GRID.centers(), axis=1).reshape(GRID.shape) < R
+    kept = inside.copy()
+    stray = inside.copy()
+    stray[:3, :3, :3] = True          # a grid corner, far outside the sphere's hull
+    stray[20, 20, 36] = True          # beyond the top, on the axis
+    assert meshsdf.clip_to_extents(stray, v, GRID) == 28
+    np.testing.assert_array_equal(stray, kept)
+    assert meshsdf.clip_to_extents(kept, v, GRID) == 0 and (kept == inside).all()
+
+
+def test_a_ray_vote_cannot_fill_space_beyond_the_hull():
+    # A closed cube over a wide open sheet: a ray from below the sheet crosses it once and
+    # the cube twice, so about half the rays vote "inside" there; below the sheet is
+    # outside the pair's hull.
+    cube_v, cube_f = _box(half=(0.2, 0.2, 0.2))
+    cube_v = cube_v + (0.0, 0.0, 0.3)
+    sheet_v = np.array([(-0.8, -0.8, -0.2), (0.8, -0.8, -0.2), (0.8, 0.8, -0.2), (-0.8, 0.8, -0.2)])
+    v = np.vstack([cube_v, sheet_v])
+    f = np.vstack([cube_f, np.array([(0, 1, 2), (0, 2, 3)]) + len(cube_v)])
+    sdf, used = meshsdf.signed_distance(v, f, GRID, sign="rays")
+    assert used == "rays"
+    z = GRID.centers()[:, 2].reshape(GRID.shape)
+    assert not (sdf < 0)[z < -0.2].any()
+    c = GRID.centers().reshape(GRID.shape + (3,))
+    in_cube = np.all(np.abs(c - (0.0, 0.0, 0.3)) < 0.2 - GRID.voxel, axis=-1)
+    assert (sdf < 0)[in_cube].all()
