@@ -47,7 +47,8 @@ class JointConfig:
     overlap_weight: float = 10.0  # lambda: the overlap penalty's weight
     tau_start: float = 2.0        # truncation, in voxels, annealed down to ...
     tau_end: float = 1.0          # ... this
-    band: float = 2.0             # residual voxels: sdf or phi_U below band * tau
+    band: float = 2.0             # residual voxels: sdf below band * tau_start
+    max_move: float = 4.0         # voxels: how far each axis and the centre may move
     move_structural: bool = False  # True: block and regrow primitives move too
     min_scale: float = 0.5        # in voxels
     max_scale: float = 2.0        # in units of the normalized cube's half-size
@@ -228,6 +229,13 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     points = voxels.points
     values = sdf[tuple(idx.T)]
     states = [s.copy() for s in states]
+    # Only the band and the interior are residuals, so a primitive growing through the far
+    # exterior would pay nothing; each stays near its start (the clearance it closes is a
+    # few voxels). Unbounded, a sliver along a thin wall of a CAD part stretched across the
+    # whole grid (Chamfer distance 0.040 -> 0.140 at an unchanged IoU).
+    move = cfg.max_move * V
+    bounds = [(np.minimum(np.log(np.exp(s.log_a) + move), hi_log), s.t - move, s.t + move)
+              for s in states]
     d1, a1, _, _ = _Union(states, V).nearest(voxels, 0.0)   # read only below 0
     foreign = _foreign(parts, structural, idx, d1, a1)
     frozen = [not cfg.move_structural and bool(structural and structural[k])
@@ -248,14 +256,19 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
                               None if foreign is None else foreign(k))
                  for k in range(len(states))]
         for _ in range(4):
-            trial = [s if sys is None else s.stepped(_solve(sys, mu), lo_log, hi_log)
-                     for s, sys in zip(states, steps)]
+            trial = [s if sys is None else _bounded(s.stepped(_solve(sys, mu), lo_log, hi), t_lo, t_hi)
+                     for s, sys, (hi, t_lo, t_hi) in zip(states, steps, bounds)]
             t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
             if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
                 states, mu = trial, max(mu / 3.0, 1e-6)
                 break
             mu *= 4.0
     return states
+
+
+def _bounded(state: SQState, t_lo: np.ndarray, t_hi: np.ndarray) -> SQState:
+    state.t = np.clip(state.t, t_lo, t_hi)
+    return state
 
 
 def _groups(owner: np.ndarray, m: int) -> list[np.ndarray]:

@@ -43,8 +43,8 @@ class GreedyBudget(Stage):
     outputs = (keys.PRIMITIVES,)
     # 2: the fit settings as one FitConfig parameter (the same results); 3: the compiled
     # fitting loop, its damping floored; 4: the joint refinement of what is kept; 5: kept
-    # only where it does not lower the IoU
-    version = 5
+    # only where it does not lower the IoU; 6: the joint refinement's moves bounded
+    version = 6
 
     max_primitives: int | None = None
     fit: FitConfig = field(default_factory=FitConfig)

@@ -23,18 +23,19 @@ class JointRefine(Stage):
 
     inputs = (keys.PRIMITIVES, keys.SDF, keys.GRID, keys.MERGED_PARTS)
     outputs = (keys.PRIMITIVES,)
-    version = 1
+    version = 2  # 2: each primitive's axes and centre move at most max_move voxels
 
     iterations: int = 8
     overlap_weight: float = 10.0
     tau_start: float = 2.0
     tau_end: float = 1.0
     band: float = 2.0
+    max_move: float = 4.0
     move_structural: bool = False
 
     def __call__(self, primitives, sdf, grid, merged_parts):
         cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
-                          self.band, move_structural=self.move_structural)
+                          self.band, self.max_move, self.move_structural)
         states = [SQState(p.eps.copy(), np.log(p.a), p.R.copy(), p.t.copy()) for p in primitives]
         with threadpool_limits(1):
             refined = refine_joint(states, np.asarray(sdf), grid, cfg, np.asarray(merged_parts),

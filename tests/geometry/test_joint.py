@@ -115,3 +115,16 @@ def test_the_two_nearest_distances_are_exact_below_the_cutoff():
             np.testing.assert_array_equal(got[below], want[below])
             np.testing.assert_array_equal(owner[below], want_owner[below])
             assert np.all(got[~below] >= cutoff)
+
+
+def test_each_primitive_moves_at_most_max_move_from_its_start():
+    # Beyond the band nothing would stop a primitive growing, so each stays near its start.
+    box = shapes.part((0.2, 0.2), (0.6, 0.3, 0.3), (0.0, 0.0, 0.0))
+    sdf = shapes.union_sdf(GRID.centers(), [box])[0].reshape(GRID.shape)
+    start = _state((0.15, 0.15, 0.15), 0.3)     # far from filling the box, off centre
+    free = refine_joint([start], sdf, GRID, JointConfig(iterations=10, max_move=20.0))[0]
+    assert np.exp(free.log_a).max() > 0.15 + 2.5 * GRID.voxel   # it wants to grow further
+    out = refine_joint([start], sdf, GRID, JointConfig(iterations=10, max_move=1.0))[0]
+    grown = np.exp(out.log_a) - np.exp(start.log_a)
+    assert grown.max() > 0.5 * GRID.voxel and grown.max() <= GRID.voxel * (1 + 1e-9)
+    assert np.abs(out.t - start.t).max() <= GRID.voxel * (1 + 1e-9)

@@ -6,6 +6,8 @@ iterations: 8        # Gauss-Newton steps of all primitives at once (0: pass thr
 overlap_weight: 10.0 # lambda: weight of the overlap residual against the TSDF matching
 tau_start: 2.0       # truncation, voxels, annealed down to ...
 tau_end: 1.0         # ... this
-band: 2.0            # residual voxels: the interior and sdf < band * tau outside
+band: 2.0            # residual voxels: the interior and sdf < band * tau_start outside
+max_move: 4.0        # voxels: each primitive's axes grow and its centre moves at most this
+                     # far (beyond the band nothing would stop a primitive growing)
 move_structural: false # true: block and regrow primitives move too (more of the IoU gain:
                        # chair 0.886 -> 0.905 instead of 0.900; structure slips, e.g. a hat)
