@@ -7,7 +7,7 @@
 environment's packages. Each mesh runs once with each tree, alternating, each run a fresh
 process without the stage cache, one at a time, so both see the same machine. Prints
 per mesh the wall seconds (loading and every stage, as ``metrics.json`` counts them),
-their ratio, IoU and N of both, and the medians.
+their ratio, IoU, N and peak resident memory (``VmHWM``, Linux) of both, and the medians.
 """
 
 from __future__ import annotations
@@ -45,7 +45,10 @@ from lightsq.api import load_config
 from lightsq.app import run_job
 cfg = load_config(sys.argv[1], ["input=" + sys.argv[2], "cache.enabled=false", *sys.argv[3:]])
 m = run_job(cfg, None).metrics
-print(json.dumps({k: m[k] for k in ("wall_seconds", "N", "iou", "cd", "overlap_rate")}))
+out = {k: m[k] for k in ("wall_seconds", "N", "iou", "cd", "overlap_rate")}
+with open("/proc/self/status") as status:  # the job's peak resident set (Linux)
+    out["peak_mb"] = next((int(l.split()[1]) / 1024 for l in status if l.startswith("VmHWM:")), None)
+print(json.dumps(out))
 """
 
 
@@ -66,6 +69,10 @@ def run_one(tree: Path | None, pipeline: str, mesh: str, overrides=()) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _mb(run: dict) -> str:
+    return "?" if run.get("peak_mb") is None else f"{run['peak_mb']:.0f}"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("meshes", nargs="+")
@@ -76,7 +83,7 @@ def main(argv=None) -> int:
     if not (args.baseline / "lightsq" / "__init__.py").is_file():
         ap.exit(1, f"lightsq.bench.compare: {args.baseline}: not a lightsq source tree\n")
     ratios, base_s, new_s = [], [], []
-    print("| mesh | baseline s | this s | ratio | IoU | N |\n|---|---|---|---|---|---|")
+    print("| mesh | baseline s | this s | ratio | IoU | N | peak MB |\n|---|---|---|---|---|---|---|")
     for mesh in args.meshes:
         try:
             b = run_one(args.baseline, args.pipeline, mesh, args.override)
@@ -87,8 +94,8 @@ def main(argv=None) -> int:
         base_s.append(b["wall_seconds"])
         new_s.append(n["wall_seconds"])
         print(f"| {Path(mesh).name} | {b['wall_seconds']:.2f} | {n['wall_seconds']:.2f} | "
-              f"{ratios[-1]:.2f} | {b['iou']:.3f} → {n['iou']:.3f} | {b['N']} → {n['N']} |",
-              flush=True)
+              f"{ratios[-1]:.2f} | {b['iou']:.3f} → {n['iou']:.3f} | {b['N']} → {n['N']} | "
+              f"{_mb(b)} → {_mb(n)} |", flush=True)
     print(f"\nmedian seconds {statistics.median(base_s):.2f} → {statistics.median(new_s):.2f} "
           f"(ratio of medians {statistics.median(new_s) / statistics.median(base_s):.2f}, "
           f"median ratio {statistics.median(ratios):.2f})")
