@@ -45,6 +45,7 @@ for pipeline in lightsq mps; do
 done
 for i in "${!pids[@]}"; do
     if ! wait "${pids[$i]}"; then
+        kill "${pids[@]}" 2>/dev/null; wait 2>/dev/null
         cat "$scratch"/*.log >&2
         echo "setup: the first run of the installed package failed" >&2
         exit 1

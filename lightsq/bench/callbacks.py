@@ -38,12 +38,11 @@ def sweep_jobs(config: DictConfig) -> list[tuple[str, str]]:
     params = [f"{k}={v}" for k, v in (config.hydra.sweeper.params or {}).items()]
     task = list(config.hydra.overrides.task)
     values: dict[str, list[str]] = {}
-    if config.get("budgets") is not None and any(
-            ov.get_key_element() == "max_primitives" for ov in OverridesParser.create().parse_overrides(task)):
-        # The command line's value would replace the swept list: every job at that one budget.
-        raise BenchError("budgets=[...] and max_primitives=K both given: give one of them")
-    for ov in OverridesParser.create().parse_overrides(params + task):
+    for n, ov in enumerate(OverridesParser.create().parse_overrides(params + task)):
         key = ov.get_key_element()
+        if key == "max_primitives" and n >= len(params) and config.get("budgets") is not None:
+            # The command line's value would replace the swept list: every job at that one budget.
+            raise BenchError("budgets=[...] and max_primitives=K both given: give one of them")
         if ov.is_sweep_override():
             if key not in SWEPT:
                 raise BenchError(f"'{ov.input_line}': lightsq-bench sweeps meshes x pipelines x budgets only "

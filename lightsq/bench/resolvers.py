@@ -66,7 +66,7 @@ def budget_values(budgets, max_primitives=None) -> list[int | None]:
         raise ValueError("budgets=[]: give at least one budget (or null for none)")
     out = []
     for k in values:
-        if k is None or str(k).lower() in ("null", "none"):
+        if _is_none(k):
             out.append(None)
             continue
         if isinstance(k, bool) or not str(k).isdigit() or int(k) < 1:
@@ -83,7 +83,12 @@ def sweep_budgets(budgets, max_primitives=None) -> str:
 def label(pipeline, max_primitives=None) -> str:
     """A job's name in the report: the pipeline, with ``@K`` when it ran with a budget."""
     k = _plain(max_primitives)
-    return str(pipeline) if k is None or str(k).lower() in ("null", "none") else f"{pipeline}@{k}"
+    return str(pipeline) if _is_none(k) else f"{pipeline}@{k}"
+
+
+def _is_none(k) -> bool:
+    """No budget: null, or its spelling as a swept string."""
+    return k is None or str(k).lower() in ("null", "none")
 
 
 def abspath(path, base) -> str:

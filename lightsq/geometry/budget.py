@@ -30,8 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .fit import Field, FitConfig, fit_superquadric, moment_init
+from .fit import Field, FitConfig, SQState, fit_superquadric, moment_init
 from .grid import Grid
+from .joint import JointConfig, refine_joint
 from .occupancy import each_inside
 
 
@@ -184,6 +185,22 @@ def _merge_fit(a: _Box, b: _Box, init, cov: _Coverage, sdf: np.ndarray, work: np
 
 def _touches(box: _Box, lo, hi) -> bool:
     return bool(np.all(box.lo < hi) and np.all(lo < box.hi))
+
+
+def refine_kept(kept, sdf: np.ndarray, grid: Grid, cfg: JointConfig):
+    """:func:`reduce_to_budget`'s ``kept`` refined together (:func:`refine_joint`), or None
+    where that lowers the voxel IoU the budget ranks by: the refinement lowers its own cost
+    (the truncated SDF and the overlap), not the IoU."""
+    states = refine_joint([SQState(np.array(e, float), np.log(a), np.array(R, float),
+                                   np.array(t, float)) for (e, a, R, t), _ in kept],
+                          np.asarray(sdf), grid, cfg)
+    refined = [(state.params(), sources) for state, (_, sources) in zip(states, kept)]
+    interior = np.asarray(sdf) < 0
+
+    def iou(prims):
+        return _Coverage(interior, {i: _Box(p, grid) for i, (p, _) in enumerate(prims)}).iou()
+
+    return refined if iou(refined) >= iou(kept) else None
 
 
 def reduce_to_budget(params, sdf: np.ndarray, grid: Grid, cfg: BudgetConfig):

@@ -256,8 +256,8 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
                               None if foreign is None else foreign(k))
                  for k in range(len(states))]
         for _ in range(4):
-            trial = [s if sys is None else _bounded(s.stepped(_solve(sys, mu), lo_log, hi), t_lo, t_hi)
-                     for s, sys, (hi, t_lo, t_hi) in zip(states, steps, bounds)]
+            trial = [s if sys is None else _moved(s, _solve(sys, mu), lo_log, bound)
+                     for s, sys, bound in zip(states, steps, bounds)]
             t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
             if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
                 states, mu = trial, max(mu / 3.0, 1e-6)
@@ -266,9 +266,12 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     return states
 
 
-def _bounded(state: SQState, t_lo: np.ndarray, t_hi: np.ndarray) -> SQState:
-    state.t = np.clip(state.t, t_lo, t_hi)
-    return state
+def _moved(state: SQState, step: np.ndarray, lo_log: float, bound) -> SQState:
+    """``state`` stepped within ``bound``: its log-scale ceiling and its centre's box."""
+    hi_log, t_lo, t_hi = bound
+    out = state.stepped(step, lo_log, hi_log)
+    out.t = np.clip(out.t, t_lo, t_hi)
+    return out
 
 
 def _groups(owner: np.ndarray, m: int) -> list[np.ndarray]:

@@ -320,17 +320,15 @@ def clip_to_extents(inside: np.ndarray, vertices: np.ndarray, grid: Grid) -> int
     voxel that a correct test would put inside; it is one projection per direction of the
     inside voxels only.
     """
-    idx = np.flatnonzero(inside)
-    if len(idx) == 0:
-        return 0
-    pts = grid.point_of(np.stack(np.unravel_index(idx, inside.shape), axis=1))
+    idx = np.argwhere(inside)
+    pts = grid.point_of(idx)
     eps = 1e-6 * grid.voxel
     beyond = np.zeros(len(idx), bool)
     for d in _EXTENT_DIRECTIONS / np.linalg.norm(_EXTENT_DIRECTIONS, axis=1, keepdims=True):
         extent = vertices @ d
         along = pts @ d
         beyond |= (along < extent.min() - eps) | (along > extent.max() + eps)
-    inside.reshape(-1)[idx[beyond]] = False
+    inside[tuple(idx[beyond].T)] = False
     return int(beyond.sum())
 
 

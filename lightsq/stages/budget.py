@@ -12,11 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..geometry.budget import BudgetConfig, reduce_to_budget
-from ..geometry.fit import FitConfig, SQState
-from ..geometry.joint import JointConfig, refine_joint
-from ..geometry.occupancy import union_inside
-from ..metrics.volume import mask_iou
+from ..geometry.budget import BudgetConfig, reduce_to_budget, refine_kept
+from ..geometry.fit import FitConfig
+from ..geometry.joint import JointConfig
 from ..pipeline import Stage
 from ..primitives import Primitive
 from . import keys
@@ -60,22 +58,14 @@ class GreedyBudget(Stage):
         cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits)
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
-            refine = self.refine_iterations > 0 and len(kept) < len(prims)
-            if refine:
+            refined = None
+            if self.refine_iterations > 0 and len(kept) < len(prims):
                 joint = JointConfig(self.refine_iterations, self.overlap_weight,
                                     move_structural=True)
-                states = refine_joint([SQState(np.array(s, float), np.log(a), np.array(R, float),
-                                               np.array(t, float)) for (s, a, R, t), _ in kept],
-                                      np.asarray(sdf), grid, joint)
-                refined = [(state.params(), sources) for state, (_, sources) in zip(states, kept)]
-                # The refinement lowers its own cost (TSDF and overlap), not the IoU the
-                # budget ranks by: keep it only where the IoU does not fall.
-                interior = np.asarray(sdf) < 0
-                before, after = (mask_iou(union_inside([p for p, _ in ps], grid), interior)
-                                 for ps in (kept, refined))
-                refine = after >= before
-                if refine:
-                    kept = refined
+                refined = refine_kept(kept, sdf, grid, joint)
+            refine = refined is not None
+            if refine:
+                kept = refined
         out = []
         for params, sources in kept:
             first = prims[sources[0]]
