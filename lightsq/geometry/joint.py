@@ -49,7 +49,10 @@ class JointConfig:
     tau_end: float = 1.0          # ... this
     band: float = 2.0             # residual voxels: sdf below band * tau_start
     max_move: float = 4.0         # voxels: how far each axis and the centre may move
-    move_structural: bool = False  # True: block and regrow primitives move too
+    #: The same bound for block and regrow primitives; 0 keeps them fixed. A voxel closes
+    #: their side of the carving's clearance too (voxel IoU +0.007 on the 53 shared meshes)
+    #: but lets a part's primitive creep into its neighbour's part (a snowman's hat).
+    structural_max_move: float = 0.0
     min_scale: float = 0.5        # in voxels
     max_scale: float = 2.0        # in units of the normalized cube's half-size
 
@@ -211,8 +214,8 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
         Part label per voxel (-1 outside); with ``structural``, the structure residual.
     structural : list of bool, optional
         Which primitives belong to one part (block, regrow): their part is the one most
-        of their voxels are in at the start; ``cfg.move_structural=False`` keeps them
-        fixed (they still count in the union and the overlaps).
+        of their voxels are in at the start; they move at most ``cfg.structural_max_move``
+        voxels (0: fixed; they still count in the union and the overlaps).
 
     Returns
     -------
@@ -233,13 +236,13 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     # exterior would pay nothing; each stays near its start (the clearance it closes is a
     # few voxels). Unbounded, a sliver along a thin wall of a CAD part stretched across the
     # whole grid (Chamfer distance 0.040 -> 0.140 at an unchanged IoU).
-    move = cfg.max_move * V
+    is_structural = [bool(structural and structural[k]) for k in range(len(states))]
+    moves = [V * (cfg.structural_max_move if st else cfg.max_move) for st in is_structural]
     bounds = [(np.minimum(np.log(np.exp(s.log_a) + move), hi_log), s.t - move, s.t + move)
-              for s in states]
+              for s, move in zip(states, moves)]
     d1, a1, _, _ = _Union(states, V).nearest(voxels, 0.0)   # read only below 0
     foreign = _foreign(parts, structural, idx, d1, a1)
-    frozen = [not cfg.move_structural and bool(structural and structural[k])
-              for k in range(len(states))]
+    frozen = [move <= 0.0 for move in moves]
     n = cfg.iterations
     lam = float(cfg.overlap_weight)
     mu = 1e-2

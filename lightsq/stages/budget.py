@@ -60,8 +60,7 @@ class GreedyBudget(Stage):
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
             refined = None
             if self.refine_iterations > 0 and len(kept) < len(prims):
-                joint = JointConfig(self.refine_iterations, self.overlap_weight,
-                                    move_structural=True)
+                joint = JointConfig(self.refine_iterations, self.overlap_weight)
                 refined = refine_kept(kept, sdf, grid, joint)
             refine = refined is not None
             if refine:

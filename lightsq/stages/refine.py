@@ -31,11 +31,11 @@ class JointRefine(Stage):
     tau_end: float = 1.0
     band: float = 2.0
     max_move: float = 4.0
-    move_structural: bool = False
+    structural_max_move: float = 0.0
 
     def __call__(self, primitives, sdf, grid, merged_parts):
         cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
-                          self.band, self.max_move, self.move_structural)
+                          self.band, self.max_move, self.structural_max_move)
         states = [SQState(p.eps.copy(), np.log(p.a), p.R.copy(), p.t.copy()) for p in primitives]
         with threadpool_limits(1):
             refined = refine_joint(states, np.asarray(sdf), grid, cfg, np.asarray(merged_parts),

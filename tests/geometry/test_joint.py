@@ -128,3 +128,20 @@ def test_each_primitive_moves_at_most_max_move_from_its_start():
     grown = np.exp(out.log_a) - np.exp(start.log_a)
     assert grown.max() > 0.5 * GRID.voxel and grown.max() <= GRID.voxel * (1 + 1e-9)
     assert np.abs(out.t - start.t).max() <= GRID.voxel * (1 + 1e-9)
+
+
+def test_structural_primitives_move_at_most_structural_max_move():
+    box = shapes.part((0.2, 0.2), (0.6, 0.3, 0.3), (0.0, 0.0, 0.0))
+    sdf = shapes.union_sdf(GRID.centers(), [box])[0].reshape(GRID.shape)
+    parts = np.where(sdf < 0, 0, -1)
+    start = _state((0.15, 0.15, 0.15), 0.3)
+    fixed = refine_joint([start], sdf, GRID, JointConfig(iterations=10), parts, [True])[0]
+    np.testing.assert_array_equal(fixed.log_a, start.log_a)
+    np.testing.assert_array_equal(fixed.t, start.t)
+    cfg = JointConfig(iterations=10, max_move=20.0, structural_max_move=1.0)
+    out = refine_joint([start], sdf, GRID, cfg, parts, [True])[0]
+    grown = np.exp(out.log_a) - np.exp(start.log_a)
+    assert grown.max() > 0.5 * GRID.voxel and grown.max() <= GRID.voxel * (1 + 1e-9)
+    # a primitive that is not structural takes the larger bound
+    free = refine_joint([start], sdf, GRID, cfg, parts, [False])[0]
+    assert np.exp(free.log_a).max() > 0.15 + 2.5 * GRID.voxel

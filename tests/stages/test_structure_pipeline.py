@@ -37,10 +37,11 @@ def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file,
 def test_moving_structural_primitives_too_trades_a_little_structure_for_iou(shape_file, tmp_path):
     path = shape_file("snowman", resolution=96)
     fixed, moved = (_job(path, "lightsq", tmp_path / "cache", "stage.voxelize.resolution=100",
-                         f"stage.refine_joint.move_structural={flag}") for flag in ("false", "true"))
+                         f"stage.refine_joint.structural_max_move={m}") for m in (0, 1))
     assert moved.metrics["iou"] > fixed.metrics["iou"]
     # The hat's box ends ~90 % inside the hat (the known parts meet where their radial
-    # distances tie, not along the crease): no primitive falls far under the 90 % line.
+    # distances tie, not along the crease): a voxel of move takes it just under the 90 %
+    # line, and no primitive falls far under it.
     scores = structure_scores(moved.abstraction.primitives, shapes.SHAPES["snowman"](),
                               moved.abstraction.frame, Grid(100))
     assert min(scores["purity"]) >= 0.85
