@@ -29,7 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import superquadric as sq
 from .history import FillHistory
+from .occupancy import index_box
 
 MAIN, CONNECTOR, OFFCUT = "main", "connector", "offcut"
 
@@ -142,3 +144,17 @@ def prune_history(history: FillHistory, fixed_main: set, voxel: float, cfg: Prun
         elif forget_discarded:
             discarded.add(int(pid))
     return categories, kept
+
+
+def part_purity(params, parts: np.ndarray, grid) -> float:
+    """Largest share of a primitive's inside voxels (those in some part) in one part
+    (1.0 when it covers none): below the structure benchmark's 0.9 it straddles a cut."""
+    lo, hi = index_box(params, grid)
+    if any(h <= l for l, h in zip(lo, hi)):
+        return 1.0
+    sl = tuple(slice(l, h) for l, h in zip(lo, hi))
+    inside = sq.inside(grid.centers(lo, hi), *params).reshape(parts[sl].shape)
+    labels = parts[sl][inside]
+    labels = labels[labels >= 0]
+    return float(np.bincount(labels).max() / len(labels)) if len(labels) else 1.0
+

@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from ..geometry.prune import MAIN, PruneConfig, prune_history
+import numpy as np
+
+from ..geometry.prune import MAIN, PruneConfig, part_purity, prune_history
 from ..pipeline import Stage
 from . import keys
 
@@ -28,19 +30,31 @@ class ResidualPrune(Stage):
     loop so later fits see it unfilled; that exact mode is the fill's ``prune_in_loop``.
     It approximates that mode where it can: a discarded primitive counts as never having
     carved when the candidates after it are classified.
+
+    ``thin_radius`` (voxels; 0: off): a kept fill primitive whose inscribed radius is below
+    it is also dropped when it straddles the merged parts (less than ``part_purity`` of its
+    voxels in one part). Thresholds under the Appendix's ``T_M = V`` keep the thin plates
+    and rods the voxel IoU needs, but also the thin rings in the creases between parts,
+    which belong to neither.
     """
 
-    inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID)
+    inputs = (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY, keys.GRID, keys.MERGED_PARTS)
     outputs = (keys.PRIMITIVES,)
-    version = 4  # 4: the thresholds as one PruneConfig parameter (the same results)
+    # 4: the thresholds as one PruneConfig parameter (the same results); 5: thin fill
+    # primitives straddling the merged parts dropped (thin_radius)
+    version = 5
 
     thresholds: PruneConfig = field(default_factory=PruneConfig)
     discard: bool = True
+    thin_radius: float = 1.0
+    part_purity: float = 0.9
 
-    def __call__(self, filled_primitives, fill_history, grid):
+    def __call__(self, filled_primitives, fill_history, grid, merged_parts):
         fixed = {p.id for p in filled_primitives if p.stage in ("block", "regrow")}
         categories, kept = prune_history(fill_history, fixed, grid.voxel, self.thresholds,
                                          forget_discarded=self.discard)
+        if self.discard and self.thin_radius > 0:
+            kept -= self._straddling(filled_primitives, fill_history, grid, merged_parts, kept)
         out = []
         for p in filled_primitives:
             if p.id in fixed:
@@ -51,3 +65,12 @@ class ResidualPrune(Stage):
                 cat = categories.get(p.id, p.category)
             out.append(dataclasses.replace(p, id=len(out), category=cat))
         return {keys.PRIMITIVES.name: tuple(out)}
+
+    def _straddling(self, primitives, history, grid, parts, kept) -> set:
+        radius = {int(pid): float(r) / grid.voxel
+                  for pid, r in zip(np.asarray(history.primitive), np.asarray(history.radius))
+                  if pid >= 0}
+        parts = np.asarray(parts)
+        return {p.id for p in primitives if p.id in kept and radius.get(p.id, np.inf)
+                < self.thin_radius and part_purity(p.params(), parts, grid) < self.part_purity}
+

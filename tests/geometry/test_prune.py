@@ -76,3 +76,27 @@ def test_without_discarding_every_updater_counts():
     rows = [(2, 2.0, [({0}, 8)]), (3, 1.2, [({2}, 8)])]
     cats, _ = prune_history(_history(rows), {0}, V, CFG, forget_discarded=False)
     assert cats == {2: OFFCUT, 3: OFFCUT}
+
+
+def test_thin_fill_primitives_straddling_two_parts_go():
+    from lightsq.geometry.grid import Grid
+    from lightsq.geometry.prune import part_purity
+    from lightsq.primitives import Primitive
+    from lightsq.stages.prune import ResidualPrune
+
+    grid = Grid(round(2 / V))  # the history's radii are in units of V
+    x = grid.centers()[:, 0].reshape(grid.shape)
+    parts = np.where(x < 0, 0, 1).astype(np.int32)
+    box = lambda k, t, a: Primitive.make(k, (0.2, 0.2), a, np.eye(3), t)
+    prims = (box(0, (0.0, 0, 0), (0.2, 0.2, 0.03)),     # thin, across the cut
+             box(1, (-0.5, 0, 0), (0.2, 0.2, 0.03)),    # thin, inside part 0
+             box(2, (0.0, 0, 0), (0.2, 0.2, 0.2)))      # thick, across the cut
+    assert part_purity(prims[0].params(), parts, grid) == 0.5
+    assert part_purity(prims[1].params(), parts, grid) == 1.0
+    history = _history([(0, 0.7, []), (1, 0.7, []), (2, 3.0, [])])
+    loose = PruneConfig(t_main=0.5)
+    kept = ResidualPrune(thresholds=loose, thin_radius=1.0)(prims, history, grid, parts)
+    assert [p.translation[0] for p in kept["primitives"]] == [-0.5, 0.0]
+    assert [p.id for p in kept["primitives"]] == [0, 1]
+    off = ResidualPrune(thresholds=loose, thin_radius=0.0)(prims, history, grid, parts)
+    assert len(off["primitives"]) == 3
