@@ -19,7 +19,9 @@ def test_each_mesh_runs_in_both_trees_with_its_seconds_iou_and_memory(capsys):
     row = next(line for line in out.splitlines() if line.startswith(f"| {SAMPLE_MESH.name} |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     base_s, this_s, ratio = (float(c) for c in cells[1:4])
-    assert base_s > 0 and this_s > 0 and ratio == pytest.approx(this_s / base_s, abs=0.01)
+    # the cells are rounded to 0.01: the ratio of the printed seconds is that close
+    rounding = 0.005 + (this_s / base_s) * (0.005 / this_s + 0.005 / base_s) + 1e-9
+    assert base_s > 0 and this_s > 0 and ratio == pytest.approx(this_s / base_s, abs=rounding)
     iou_b, iou_n = cells[4].split(" → ")
     assert iou_b == iou_n and 0.3 < float(iou_n) <= 1.0      # the same tree both times
     mb_b, mb_n = (float(v) for v in cells[6].split(" → "))
