@@ -31,9 +31,9 @@ prune:
   p_main: 0.5           # P_M: main when more than this share of its sphere is untouched
   p_connector: 0.5      # P_C
   p_offcut: 0.5         # P_O
-  t_main: 0.5           # T_M in voxels (Appendix: V on the true inscribed radius, which the
-                        # deepest voxel centre reads up to V/2 short: at V every plate and
-                        # rod under ~3 voxels went, much of the IoU lost to mps)
+  t_main: 1.0           # T_M in voxels (Appendix: V, on the true inscribed radius, which the
+                        # deepest voxel centre reads up to V/2 short: 0.5 keeps plates and
+                        # rods under ~3 voxels, see docs/benchmarks.md, Thin parts)
   t_connector: 1.5      # T_C (1.5 V)
   t_offcut: 2.5         # T_O (2.5 V)
 # Render preview.png (the input beside its primitives) into the run folder.

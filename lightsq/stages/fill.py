@@ -35,8 +35,8 @@ class CarvingFill(Stage):
     fit: FitConfig = field(default_factory=FitConfig)
     max_primitives: int = 200
     min_component_voxels: int = 30
-    min_radius: float = 0.5
-    min_new_voxels: int = 40
+    min_radius: float = 1.0
+    min_new_voxels: int = 20
     min_precision: float = 0.7
     #: The paper's exact pruning: skip a component inside the loop when its inscribed
     #: sphere is below its category's threshold (``prune``; the prune node's defaults
