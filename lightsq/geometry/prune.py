@@ -29,9 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import superquadric as sq
 from .history import FillHistory
-from .occupancy import index_box
+from .occupancy import each_inside
 
 MAIN, CONNECTOR, OFFCUT = "main", "connector", "offcut"
 
@@ -149,12 +148,21 @@ def prune_history(history: FillHistory, fixed_main: set, voxel: float, cfg: Prun
 def part_purity(params, parts: np.ndarray, grid) -> float:
     """Largest share of a primitive's inside voxels (those in some part) in one part
     (1.0 when it covers none): below the structure benchmark's 0.9 it straddles a cut."""
-    lo, hi = index_box(params, grid)
-    if any(h <= l for l, h in zip(lo, hi)):
-        return 1.0
-    sl = tuple(slice(l, h) for l, h in zip(lo, hi))
-    inside = sq.inside(grid.centers(lo, hi), *params).reshape(parts[sl].shape)
-    labels = parts[sl][inside]
-    labels = labels[labels >= 0]
-    return float(np.bincount(labels).max() / len(labels)) if len(labels) else 1.0
+    for sl, inside in each_inside([params], grid):
+        labels = parts[sl][inside]
+        labels = labels[labels >= 0]
+        if len(labels):
+            return float(np.bincount(labels).max() / len(labels))
+    return 1.0
 
+
+def straddling(history: FillHistory, params_of: dict, parts: np.ndarray, grid,
+               thin_radius: float, purity: float) -> set:
+    """Ids of ``params_of`` (id -> params) whose inscribed radius in ``history`` is below
+    ``thin_radius`` voxels and that have less than ``purity`` of their voxels in one part."""
+    radius = {int(pid): float(r) / grid.voxel
+              for pid, r in zip(np.asarray(history.primitive), np.asarray(history.radius))
+              if pid >= 0}
+    return {pid for pid, params in params_of.items()
+            if radius.get(pid, np.inf) < thin_radius
+            and part_purity(params, parts, grid) < purity}

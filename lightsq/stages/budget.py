@@ -58,13 +58,11 @@ class GreedyBudget(Stage):
         cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits)
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
-            refined = None
-            if self.refine_iterations > 0 and len(kept) < len(prims):
-                joint = JointConfig(self.refine_iterations, self.overlap_weight)
-                refined = refine_kept(kept, sdf, grid, joint)
-            refine = refined is not None
-            if refine:
-                kept = refined
+            refined = (refine_kept(kept, sdf, grid,
+                                   JointConfig(self.refine_iterations, self.overlap_weight))
+                       if self.refine_iterations > 0 and len(kept) < len(prims) else None)
+        refine = refined is not None
+        kept = refined if refine else kept
         out = []
         for params, sources in kept:
             first = prims[sources[0]]

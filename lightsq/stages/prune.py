@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.prune import MAIN, PruneConfig, part_purity, prune_history
+from ..geometry.prune import MAIN, PruneConfig, prune_history, straddling
 from ..pipeline import Stage
 from . import keys
 
@@ -54,7 +54,9 @@ class ResidualPrune(Stage):
         categories, kept = prune_history(fill_history, fixed, grid.voxel, self.thresholds,
                                          forget_discarded=self.discard)
         if self.discard and self.thin_radius > 0:
-            kept -= self._straddling(filled_primitives, fill_history, grid, merged_parts, kept)
+            candidates = {p.id: p.params() for p in filled_primitives if p.id in kept}
+            kept -= straddling(fill_history, candidates, np.asarray(merged_parts), grid,
+                               self.thin_radius, self.part_purity)
         out = []
         for p in filled_primitives:
             if p.id in fixed:
@@ -65,12 +67,3 @@ class ResidualPrune(Stage):
                 cat = categories.get(p.id, p.category)
             out.append(dataclasses.replace(p, id=len(out), category=cat))
         return {keys.PRIMITIVES.name: tuple(out)}
-
-    def _straddling(self, primitives, history, grid, parts, kept) -> set:
-        radius = {int(pid): float(r) / grid.voxel
-                  for pid, r in zip(np.asarray(history.primitive), np.asarray(history.radius))
-                  if pid >= 0}
-        parts = np.asarray(parts)
-        return {p.id for p in primitives if p.id in kept and radius.get(p.id, np.inf)
-                < self.thin_radius and part_purity(p.params(), parts, grid) < self.part_purity}
-

@@ -117,11 +117,16 @@ def test_the_two_nearest_distances_are_exact_below_the_cutoff():
             assert np.all(got[~below] >= cutoff)
 
 
-def test_each_primitive_moves_at_most_max_move_from_its_start():
-    # Beyond the band nothing would stop a primitive growing, so each stays near its start.
+def _long_box_and_a_small_start():
+    """A long box's SDF and a small primitive far from filling it, off centre."""
     box = shapes.part((0.2, 0.2), (0.6, 0.3, 0.3), (0.0, 0.0, 0.0))
     sdf = shapes.union_sdf(GRID.centers(), [box])[0].reshape(GRID.shape)
-    start = _state((0.15, 0.15, 0.15), 0.3)     # far from filling the box, off centre
+    return sdf, _state((0.15, 0.15, 0.15), 0.3)
+
+
+def test_each_primitive_moves_at_most_max_move_from_its_start():
+    # Beyond the band nothing would stop a primitive growing, so each stays near its start.
+    sdf, start = _long_box_and_a_small_start()
     free = refine_joint([start], sdf, GRID, JointConfig(iterations=10, max_move=20.0))[0]
     assert np.exp(free.log_a).max() > 0.15 + 2.5 * GRID.voxel   # it wants to grow further
     out = refine_joint([start], sdf, GRID, JointConfig(iterations=10, max_move=1.0))[0]
@@ -131,10 +136,8 @@ def test_each_primitive_moves_at_most_max_move_from_its_start():
 
 
 def test_structural_primitives_move_at_most_structural_max_move():
-    box = shapes.part((0.2, 0.2), (0.6, 0.3, 0.3), (0.0, 0.0, 0.0))
-    sdf = shapes.union_sdf(GRID.centers(), [box])[0].reshape(GRID.shape)
+    sdf, start = _long_box_and_a_small_start()
     parts = np.where(sdf < 0, 0, -1)
-    start = _state((0.15, 0.15, 0.15), 0.3)
     fixed = refine_joint([start], sdf, GRID, JointConfig(iterations=10), parts, [True])[0]
     np.testing.assert_array_equal(fixed.log_a, start.log_a)
     np.testing.assert_array_equal(fixed.t, start.t)

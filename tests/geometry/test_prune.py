@@ -1,7 +1,11 @@
 import numpy as np
 
-from lightsq.geometry.prune import CONNECTOR, MAIN, OFFCUT, PruneConfig, classify, prune_history
+from lightsq.geometry.grid import Grid
 from lightsq.geometry.history import FillHistory
+from lightsq.geometry.prune import (CONNECTOR, MAIN, OFFCUT, PruneConfig, classify, part_purity,
+                                    prune_history)
+from lightsq.primitives import Primitive
+from lightsq.stages.prune import ResidualPrune
 
 CFG = PruneConfig()
 V = 0.02
@@ -79,11 +83,6 @@ def test_without_discarding_every_updater_counts():
 
 
 def test_thin_fill_primitives_straddling_two_parts_go():
-    from lightsq.geometry.grid import Grid
-    from lightsq.geometry.prune import part_purity
-    from lightsq.primitives import Primitive
-    from lightsq.stages.prune import ResidualPrune
-
     grid = Grid(round(2 / V))  # the history's radii are in units of V
     x = grid.centers()[:, 0].reshape(grid.shape)
     parts = np.where(x < 0, 0, 1).astype(np.int32)
