@@ -8,7 +8,7 @@ import numpy as np
 
 from . import edt
 from . import superquadric as sq
-from .carve import carve_into
+from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
 from .occupancy import each_inside
@@ -116,11 +116,19 @@ def regrow(block, sdf: np.ndarray, grid: Grid, cfg: FitConfig, min_voxels: int =
     current = list(block)
     regrown = [False] * len(current)
     base = np.asarray(sdf, dtype=np.float32)
+    target = base.copy()
+    for params in current[1:]:
+        carve_into(target, grid, params)
     for i in range(len(current)):
-        target = base.copy()
-        for j, params in enumerate(current):
-            if j != i:
-                carve_into(target, grid, params)
+        if i > 0:
+            # From "all but i-1" to "all but i": only the boxes of i-1 (as regrown) and of
+            # i change; each is reset and carved again by everyone else, in order.
+            for lo, hi in (carve_box(grid, current[i - 1]), carve_box(grid, current[i])):
+                sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+                target[sl] = base[sl]
+                for j, params in enumerate(current):
+                    if j != i:
+                        carve_into(target, grid, params, within=(lo, hi))
         field = Field(target, grid)
         s, a, R, t = current[i]
         state = fit_superquadric(field, SQState(np.array(s), np.log(a), np.array(R), np.array(t)), cfg)

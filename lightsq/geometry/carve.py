@@ -48,7 +48,7 @@ def carve_box(grid, params):
 
 
 def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
-               index: int = -1) -> int:
+               index: int = -1, within=None) -> int:
     """Carve one primitive into a grid SDF in place (Eq. 6), on its bounding box only.
 
     Parameters
@@ -59,6 +59,9 @@ def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
     owner : (r, r, r) int32, optional
         When given, every interior voxel whose value the carving changed is marked
         ``index``: its last updater (``fill.UpdateLog`` keeps every one, for §3.4).
+    within : (lo, hi), optional
+        Carve only the voxels of this index box (carving is per voxel, so a box carved
+        piece by piece reads as carved whole).
 
     Returns
     -------
@@ -67,6 +70,9 @@ def carve_into(sdf: np.ndarray, grid, params, owner: np.ndarray | None = None,
     """
     shape, scale, R, t = params
     lo, hi = carve_box(grid, params)
+    if within is not None:
+        lo = tuple(max(int(a), int(b)) for a, b in zip(lo, within[0]))
+        hi = tuple(min(int(a), int(b)) for a, b in zip(hi, within[1]))
     if any(b <= a for a, b in zip(lo, hi)):
         return 0
     sl = tuple(slice(a, b) for a, b in zip(lo, hi))

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from lightsq import shapes
 from lightsq.geometry import superquadric as sq
-from lightsq.geometry.blocks import block_fit
-from lightsq.geometry.fit import moment_init
+from lightsq.geometry.blocks import block_fit, regrow
+from lightsq.geometry.carve import carve_into
+from lightsq.geometry.fit import Field, FitConfig, SQState, fit_superquadric, moment_init
 from lightsq.geometry.grid import Grid
 from lightsq.stages.blocks import Block
 
@@ -58,3 +60,28 @@ def test_a_part_one_superquadric_cannot_stand_for_gets_no_block():
     box = labels.reshape(-1) == 0
     assert np.count_nonzero(cov & box) / np.count_nonzero(cov | box) > 0.8
     assert block_fit(labels, sdf, grid, cfg)[1] == [0, 1]  # without the bound, a sliver
+
+
+def test_regrow_refits_each_block_against_all_the_others_carved():
+    # Eq. (7) written out: primitive i is refitted against the SDF carved by every other
+    # one in its current state. The regrow keeps that target by re-carving only the boxes
+    # of the two primitives that change between steps; the results must be the same.
+    grid = Grid(24)
+    parts = shapes.table()
+    sdf = shapes.union_sdf(grid.centers(), parts)[0].reshape(grid.shape).astype(np.float32)
+    block = [(s, 0.8 * a, R, t) for s, a, R, t in parts]  # shrunk: each refit moves
+    cfg = FitConfig(n_iter=4)
+    current = list(block)
+    for i in range(len(current)):
+        target = sdf.copy()
+        for j, params in enumerate(current):
+            if j != i:
+                carve_into(target, grid, params)
+        s, a, R, t = current[i]
+        state = fit_superquadric(Field(target, grid), SQState(np.array(s), np.log(a),
+                                                              np.array(R), np.array(t)), cfg)
+        current[i] = state.params()  # min_voxels=0 below: every refit is kept
+    params, moved, _, _ = regrow(block, sdf, grid, cfg, min_voxels=0)
+    assert all(moved)
+    for got, want in zip(params, current):
+        assert all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(got, want))

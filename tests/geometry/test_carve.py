@@ -1,6 +1,8 @@
 import numpy as np
 
-from lightsq.geometry.carve import carve_values, truncate
+from lightsq import shapes
+from lightsq.geometry.carve import carve_into, carve_values, truncate
+from lightsq.geometry.grid import Grid
 
 
 def test_carving_cases_of_eq6():
@@ -18,3 +20,15 @@ def test_carving_keeps_dtype_and_input():
     before = sdf.copy()
     out = carve_values(sdf, np.array([-0.5, 0.5, 2.0, -3.0]))
     assert out.dtype == np.float32 and np.array_equal(sdf, before)
+
+
+def test_carving_piece_by_piece_reads_as_carving_whole():
+    grid = Grid(24)
+    sdf = shapes.union_sdf(grid.centers(), shapes.table())[0].reshape(grid.shape).astype(np.float32)
+    prim = shapes.part([0.5, 1.0], [0.5, 0.3, 0.2], [0.1, 0.0, 0.1])
+    whole, pieces = sdf.copy(), sdf.copy()
+    carve_into(whole, grid, prim)
+    # Three boxes that tile the grid, each carved on its own.
+    for lo, hi in (((0, 0, 0), (12, 24, 24)), ((12, 0, 0), (24, 12, 24)), ((12, 12, 0), (24, 24, 24))):
+        carve_into(pieces, grid, prim, within=(lo, hi))
+    assert np.array_equal(whole, pieces) and not np.array_equal(whole, sdf)
