@@ -5,7 +5,10 @@ one refitted superquadric, and takes the candidate that lowers the voxel IoU aga
 shape's interior least (ties: drops before merges, then the lower ids). The loop goes on
 while more than K primitives are left, and past that while some step raises the IoU (a
 primitive that covers mostly exterior), so a larger budget never scores lower along the
-same path.
+same path. With an allowance ``max_iou_loss`` it goes on past K as long as the steps
+taken there cost at most that much in all (the IoU they lose, and the overlap they add
+when that is priced): a compaction by the fidelity it may cost rather than by a count,
+which follows each shape's own redundancy.
 
 Costs are exact on the grid and incremental: per-voxel coverage counts say which voxels
 only one primitive covers (what dropping it loses) and, on the joint box of a pair and its
@@ -38,12 +41,23 @@ from .occupancy import each_inside
 
 @dataclass(frozen=True)
 class BudgetConfig:
-    """``max_primitives``: K; ``reach`` in voxels; ``max_fits`` new merge fits per step."""
+    """``max_primitives``: K (``None``: no count); ``reach`` in voxels; ``max_fits`` new
+    merge fits per step; ``max_iou_loss``: what the steps past K may cost in all, in voxel
+    IoU (``None``: only steps that raise it); ``merge``: False drops only (no pair is fitted,
+    nor its start built: most of the time a step takes); ``drop``: False
+    merges only (a drop loses the surface a thin primitive stood for, which the voxel IoU
+    barely sees and the Chamfer distance does); ``overlap_cost``: a step also costs
+    this times the overlap it adds, as a share of the union (0: the IoU alone, which never
+    sees a merged start that grows into its neighbours)."""
 
-    max_primitives: int
+    max_primitives: int | None
     fit: FitConfig = field(default_factory=FitConfig)
     reach: float = 2.0
     max_fits: int = 4
+    max_iou_loss: float | None = None
+    merge: bool = True
+    drop: bool = True
+    overlap_cost: float = 0.0
 
 
 class _Box:
@@ -59,6 +73,7 @@ class _Box:
             self.lo = np.zeros(3, int)
             self.mask = np.zeros((0, 0, 0), bool)
         self.hi = self.lo + np.array(self.mask.shape)
+        self.grown = None  # the mask dilated by the merge reach, once asked for (_near)
 
     def sl(self, lo=None):
         """Slices of this box, relative to ``lo`` when given."""
@@ -67,10 +82,17 @@ class _Box:
 
 
 class _Coverage:
-    """Coverage counts of the current primitives and the IoU's integer terms."""
+    """Coverage counts of the current primitives and the IoU's integer terms.
 
-    def __init__(self, interior: np.ndarray, boxes: dict):
+    A step's delta is ``(d_inter, d_union, d_mass)``: the changes of the covered interior,
+    of the union and of the primitives' summed voxels (``mass - union`` is the overlap,
+    the overlap rate's excess). Its cost is the IoU it loses plus ``overlap_cost`` times
+    the overlap it adds, as a share of the union.
+    """
+
+    def __init__(self, interior: np.ndarray, boxes: dict, overlap_cost: float = 0.0):
         self.interior = interior
+        self.overlap_cost = overlap_cost
         self.counts = np.zeros(interior.shape, np.int32)
         for b in boxes.values():
             self.counts[b.sl()] += b.mask
@@ -79,18 +101,24 @@ class _Coverage:
         self.inter = int(np.count_nonzero(covered & interior))
         self.union = int(np.count_nonzero(covered))
 
-    def iou(self, d_inter: int = 0, d_union: int = 0) -> float:
+    def iou(self, d_inter: int = 0, d_union: int = 0, d_mass: int = 0) -> float:
         inter = self.inter + d_inter
         total = self.n_interior + self.union + d_union - inter
         return inter / total if total else 1.0
 
+    def cost(self, delta) -> float:
+        d_inter, d_union, d_mass = delta
+        return (self.iou() - self.iou(*delta)
+                + self.overlap_cost * (d_mass - d_union) / max(self.union, 1))
+
     def drop_delta(self, b: _Box):
-        """``(d_inter, d_union)`` of removing ``b``: the voxels only it covers."""
+        """The delta of removing ``b``: it loses the voxels only it covers."""
         only = (self.counts[b.sl()] == 1) & b.mask
-        return (-int(np.count_nonzero(only & self.interior[b.sl()])), -int(np.count_nonzero(only)))
+        return (-int(np.count_nonzero(only & self.interior[b.sl()])), -int(np.count_nonzero(only)),
+                -int(np.count_nonzero(b.mask)))
 
     def replace_delta(self, old, new):
-        """``(d_inter, d_union)`` of replacing the boxes ``old`` by ``new``, on their joint box."""
+        """The delta of replacing the boxes ``old`` by ``new``, on their joint box."""
         boxes = [*old, *new]
         lo = np.min([b.lo for b in boxes], axis=0)
         hi = np.max([b.hi for b in boxes], axis=0)
@@ -104,7 +132,9 @@ class _Coverage:
         inside = self.interior[region]
         was, now = before > 0, after > 0
         return (int(np.count_nonzero(now & inside)) - int(np.count_nonzero(was & inside)),
-                int(np.count_nonzero(now)) - int(np.count_nonzero(was)))
+                int(np.count_nonzero(now)) - int(np.count_nonzero(was)),
+                sum(int(np.count_nonzero(b.mask)) for b in new)
+                - sum(int(np.count_nonzero(b.mask)) for b in old))
 
     def apply(self, old, new, delta):
         for b in old:
@@ -127,9 +157,10 @@ def _near(a: _Box, b: _Box, reach: float, ball: np.ndarray) -> bool:
     lo, hi = np.maximum(a.lo - r, b.lo), np.minimum(a.hi + r, b.hi)
     if np.any(hi <= lo) or not a.mask.any() or not b.mask.any():
         return False
-    grown = ndimage.binary_dilation(np.pad(a.mask, r), structure=ball)  # box a.lo - r
-    ga = grown[tuple(slice(int(l - (a.lo[d] - r)), int(h - (a.lo[d] - r)))
-                     for d, (l, h) in enumerate(zip(lo, hi)))]
+    if a.grown is None:  # a's mask dilated by the ball, on its box a.lo - r
+        a.grown = ndimage.binary_dilation(np.pad(a.mask, r), structure=ball)
+    ga = a.grown[tuple(slice(int(l - (a.lo[d] - r)), int(h - (a.lo[d] - r)))
+                       for d, (l, h) in enumerate(zip(lo, hi)))]
     gb = b.mask[tuple(slice(int(l - b.lo[d]), int(h - b.lo[d])) for d, (l, h) in enumerate(zip(lo, hi)))]
     return bool(np.any(ga & gb))
 
@@ -160,8 +191,8 @@ def _best_start(a: _Box, b: _Box, cov: _Coverage, sdf: np.ndarray, grid: Grid):
         state.eps = np.array(eps)
         box = _Box(state.params(), grid)
         d = cov.replace_delta((a, b), (box,))
-        if best is None or cov.iou(*d) > best[0]:
-            best = (cov.iou(*d), state, box)
+        if best is None or cov.cost(d) < best[0]:
+            best = (cov.cost(d), state, box)
     return best[1], best[2]
 
 
@@ -224,12 +255,14 @@ def reduce_to_budget(params, sdf: np.ndarray, grid: Grid, cfg: BudgetConfig):
     sdf = np.asarray(sdf, dtype=np.float32)
     current = {i: (tuple(p), (i,)) for i, p in enumerate(params)}
     boxes = {i: _Box(p, grid) for i, p in enumerate(params)}
-    cov = _Coverage(sdf < 0, boxes)
+    cov = _Coverage(sdf < 0, boxes, cfg.overlap_cost)
     ball = _ball(cfg.reach)
     work = sdf.copy()
     next_id = len(current)
-    neighbours = {i: {j for j in boxes if j != i and _near(boxes[i], boxes[j], cfg.reach, ball)}
-                  for i in boxes}
+    target = len(current) if cfg.max_primitives is None else cfg.max_primitives
+    spent = 0.0  # the costs of the steps taken past K
+    neighbours = {i: {j for j in boxes if j != i and cfg.merge
+                      and _near(boxes[i], boxes[j], cfg.reach, ball)} for i in boxes}
     # Candidate replacements of a pair (i, j): its moment start, then also its fit; each
     # (params, box); their deltas, like the drops', are kept until the coverage changes
     # on their box.
@@ -238,18 +271,18 @@ def reduce_to_budget(params, sdf: np.ndarray, grid: Grid, cfg: BudgetConfig):
     deltas: dict = {}
     while current:
         for i in current:
+            if ("drop", i) not in deltas:
+                deltas[("drop", i)] = cov.drop_delta(boxes[i])
+        for i in current:
             for j in neighbours[i]:
                 if i < j and (i, j) not in merges:
                     merges[(i, j)] = [_best_start(boxes[i], boxes[j], cov, sdf, grid)]
-        for i in current:
-            if ("drop", i) not in deltas:
-                deltas[("drop", i)] = cov.drop_delta(boxes[i])
         for key, cands in merges.items():
             for c, (_, box) in enumerate(cands):
                 if ("merge", key, c) not in deltas:
                     deltas[("merge", key, c)] = cov.replace_delta(
                         (boxes[key[0]], boxes[key[1]]), (box,))
-        cost = {k: cov.iou() - cov.iou(*d) for k, d in deltas.items()}
+        cost = {k: cov.cost(d) for k, d in deltas.items()}
         # Fit first the pairs whose start already beats dropping their cheaper member most.
         unfitted = sorted((cost[("merge", k, 0)] - min(cost[("drop", k[0])], cost[("drop", k[1])]), k)
                           for k in merges if k not in fitted)
@@ -258,17 +291,21 @@ def reduce_to_budget(params, sdf: np.ndarray, grid: Grid, cfg: BudgetConfig):
             box = _Box(state.params(), grid)
             merges[(i, j)].append((state, box))
             deltas[("merge", (i, j), 1)] = d = cov.replace_delta((boxes[i], boxes[j]), (box,))
-            cost[("merge", (i, j), 1)] = cov.iou() - cov.iou(*d)
+            cost[("merge", (i, j), 1)] = cov.cost(d)
             fitted.add((i, j))
-        options = [(cost[("drop", i)], 0, (i,), -1) for i in current]
+        options = [(cost[("drop", i)], 0, (i,), -1) for i in current] if cfg.drop else []
         options += [(cost[("merge", k, c)], 1, k, c) for k, cands in merges.items()
                     for c in range(len(cands))]
-        best, kind, gone, c = min(options)
-        if len(current) <= cfg.max_primitives and best >= 0:
+        if not options:
             break
+        best, kind, gone, c = min(options)
+        delta = deltas[("drop", gone[0]) if not kind else ("merge", gone, c)]
+        if len(current) <= target:
+            if best >= 0 if cfg.max_iou_loss is None else spent + best > cfg.max_iou_loss:
+                break
+            spent += best
         old = [boxes[g] for g in gone]
         new = [merges[gone][c][1]] if kind else []
-        delta = deltas[("drop", gone[0]) if not kind else ("merge", gone, c)]
         cov.apply(old, new, delta)
         changed_lo = np.min([b.lo for b in old + new], axis=0)
         changed_hi = np.max([b.hi for b in old + new], axis=0)

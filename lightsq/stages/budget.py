@@ -1,7 +1,7 @@
 """budget: at most ``max_primitives`` primitives, greedily dropped or merged by IoU cost.
 
 The node sits after a pipeline's last primitive-producing node; with ``max_primitives``
-null it passes the primitives through unchanged.
+and ``max_iou_loss`` both null it passes the primitives through unchanged.
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ from . import keys
 @dataclass(frozen=True)
 class GreedyBudget(Stage):
     """Drop a primitive or merge two neighbours (refitted), cheapest IoU first, until at
-    most ``max_primitives`` are left (``None``: off).
+    most ``max_primitives`` are left (``None``: no count), and on while the voxel IoU stays
+    within ``max_iou_loss`` of the input's (``None``: only while a step raises it): a
+    compaction that removes what the shape can spare, wherever the count lands.
 
     ``reach`` (voxels): merge only primitives this close; ``max_fits``: new merge fits per
     step; ``fit``: the merged primitives' fit settings. A merged primitive keeps the stage
@@ -45,6 +47,10 @@ class GreedyBudget(Stage):
     version = 6
 
     max_primitives: int | None = None
+    max_iou_loss: float | None = None
+    merge: bool = True
+    drop: bool = True
+    overlap_cost: float = 0.0
     fit: FitConfig = field(default_factory=FitConfig)
     reach: float = 2.0
     max_fits: int = 4
@@ -53,9 +59,11 @@ class GreedyBudget(Stage):
 
     def __call__(self, unbudgeted_primitives, sdf, grid):
         prims = tuple(unbudgeted_primitives)
-        if self.max_primitives is None:
+        if self.max_primitives is None and self.max_iou_loss is None:
             return {keys.PRIMITIVES.name: prims}
-        cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits)
+        cfg = BudgetConfig(self.max_primitives, self.fit, self.reach, self.max_fits,
+                           self.max_iou_loss, self.merge, self.drop,
+                           self.overlap_cost)
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
             refined = (refine_kept(kept, sdf, grid,

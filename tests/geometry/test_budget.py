@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from lightsq import shapes
+from lightsq.geometry import budget
 from lightsq.geometry.budget import BudgetConfig, reduce_to_budget
 from lightsq.geometry.fit import FitConfig
 from lightsq.geometry.grid import Grid
@@ -101,3 +102,51 @@ def test_what_the_budget_keeps_is_then_refined_together():
     joint = GreedyBudget(max_primitives=2, fit=FIT)(prims, sdf, GRID)["primitives"]
     assert len(joint) == len(plain) == 2
     assert voxel_iou(sdf < 0, joint, GRID) > voxel_iou(sdf < 0, plain, GRID) + 0.05
+
+
+
+def test_an_iou_allowance_compacts_without_a_count_and_stays_within_it(table_pieces):
+    sdf, pieces = table_pieces
+    start = _iou(sdf, pieces)
+    kept = reduce_to_budget(pieces, sdf, GRID, BudgetConfig(None, FIT, max_iou_loss=0.05))
+    assert len(kept) < len(pieces) - 1
+    assert _iou(sdf, [p for p, _ in kept]) >= start - 0.05 - 1e-9
+    # No allowance: only the steps that raise the IoU, here the top's halves as one.
+    none = reduce_to_budget(pieces, sdf, GRID, BudgetConfig(None, FIT, max_iou_loss=0.0))
+    assert [src for _, src in none] == [(0, 1), (2,), (3,), (4,), (5,)]
+    assert _iou(sdf, [p for p, _ in none]) >= start
+
+
+def test_merges_only_keep_every_input_and_drops_only_merge_none(table_pieces):
+    sdf, pieces = table_pieces
+    merged = reduce_to_budget(pieces, sdf, GRID, BudgetConfig(None, FIT, max_iou_loss=0.05,
+                                                               drop=False))
+    assert sorted(s for _, src in merged for s in src) == list(range(len(pieces)))
+    assert len(merged) < len(pieces)
+    # A leg costs 0.053 of IoU to drop: one goes.
+    dropped = reduce_to_budget(pieces, sdf, GRID, BudgetConfig(None, FIT, max_iou_loss=0.06,
+                                                                merge=False))
+    assert all(len(src) == 1 for _, src in dropped) and len(dropped) == len(pieces) - 1
+
+
+def _box(lo, shape):
+    box = budget._Box.__new__(budget._Box)
+    box.lo, box.mask, box.grown = np.array(lo), np.ones(shape, bool), None
+    box.hi = box.lo + np.array(shape)
+    return box
+
+
+def test_the_overlap_price_charges_what_a_step_adds_to_the_overlap():
+    # A 10^3 interior covered by two halves; replacing the left one by a box that also
+    # reaches 2 voxel layers into the right one changes no IoU and adds 200 voxels of
+    # overlap.
+    interior = np.ones((10, 10, 10), bool)
+    left, right = _box((0, 0, 0), (5, 10, 10)), _box((5, 0, 0), (5, 10, 10))
+    wider = _box((0, 0, 0), (7, 10, 10))
+    for price in (0.0, 3.0):
+        cov = budget._Coverage(interior, {0: left, 1: right}, overlap_cost=price)
+        delta = cov.replace_delta((left,), (wider,))
+        assert delta == (0, 0, 200)
+        assert cov.cost(delta) == pytest.approx(price * 200 / 1000)
+        # Dropping the right half loses the 500 voxels only it covers, and no overlap.
+        assert cov.cost(cov.drop_delta(right)) == pytest.approx(0.5)

@@ -3,6 +3,10 @@
 # costs the least voxel IoU, until the budget is met.
 _target_: lightsq.stages.budget.GreedyBudget
 max_primitives: ${max_primitives}
+max_iou_loss: null  # go on past K while those steps cost at most this voxel IoU in all
+merge: true         # false: drops only (no merge starts built: much faster)
+drop: true          # false: merges only
+overlap_cost: 0.0   # a step also costs this times the overlap it adds (share of the union)
 # Fit settings of the merged primitives: config.yaml's shared `fit`.
 fit: ${fit}
 reach: 2.0     # merge only primitives this close (voxels)
