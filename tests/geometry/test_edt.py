@@ -7,7 +7,8 @@ from scipy import ndimage
 from lightsq.geometry import edt
 
 
-@pytest.mark.parametrize("shape", [(9, 11, 7), (1, 10, 10), (30, 25, 20)])
+# The last two boxes are over edt.PARALLEL_MIN: their lines run on all threads.
+@pytest.mark.parametrize("shape", [(9, 11, 7), (1, 10, 10), (30, 25, 20), (40, 36, 30)])
 def test_squared_edt_is_scipys(shape):
     rng = np.random.default_rng(sum(shape))
     for share in (0.02, 0.4):
