@@ -1,10 +1,16 @@
 """Structure alignment on shapes with known parts (the paper only had a user study).
 
-A shape built as a union of parts (``lightsq.shapes``) assigns every point to the part
-whose own SDF is smallest there. A primitive is *pure* when at least ``purity`` of its
-volume (its voxels on the grid) lies in a single known part; the shape is well
-structured when most primitives are pure and every known part holds at least one pure
-primitive.
+A shape built as a union of parts (``lightsq.shapes``) assigns every point inside a part
+to that part, a point where parts overlap to each of them, and a point outside them all
+to the part whose own radial distance is smallest there. A primitive is *pure* when at
+least ``purity`` of its volume (its voxels on the grid) lies in a single known part; the
+shape is well structured when most primitives are pure and every known part holds at
+least one pure primitive.
+
+Where two parts overlap, the overlap is a piece of both: the snowman's head pokes into its
+hat, and a primitive that is exactly the hat box is all hat. Where the smallest radial
+distance decided there too, it split the overlap along a tie of two distance
+approximations, not along any crease, and that primitive read 91 % hat.
 """
 
 from __future__ import annotations
@@ -46,8 +52,11 @@ def structure_scores(primitives, parts, frame, grid: Grid, purity: float = 0.9) 
             owner.append(-1)
             continue
         world = frame.to_world(pts)
-        nearest = np.argmin(np.stack([sq.radial_sdf(world, *p) for p in parts], 1), axis=1)
-        counts = np.bincount(nearest, minlength=len(parts))
+        member = np.stack([sq.inside(world, *p) for p in parts], 1)
+        outside = ~member.any(axis=1)
+        nearest = np.argmin(np.stack([sq.radial_sdf(world[outside], *p) for p in parts], 1), axis=1)
+        member[np.flatnonzero(outside), nearest] = True
+        counts = member.sum(axis=0)
         best = int(np.argmax(counts))
         shares.append(float(counts[best] / len(pts)))
         owner.append(best if counts[best] >= purity * len(pts) else -1)
