@@ -31,7 +31,7 @@ prune:
   p_main: 0.5           # P_M: main when more than this share of its sphere is untouched
   p_connector: 0.5      # P_C
   p_offcut: 0.5         # P_O
-  t_main: 1.0           # T_M in voxels (Appendix: V, on the true inscribed radius, which the
+  t_main: 0.5           # T_M in voxels (Appendix: V, on the true inscribed radius, which the
                         # deepest voxel centre reads up to V/2 short: 0.5 keeps plates and
                         # rods under ~3 voxels, see docs/benchmarks.md, Thin parts)
   t_connector: 1.5      # T_C (1.5 V)

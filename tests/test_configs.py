@@ -49,7 +49,8 @@ def test_fit_and_prune_settings_are_one_node_each_shared_by_the_stages():
     assert pipe.node("prune").stage.thresholds == PruneConfig(t_main=2.0)
     assert pipe.node("fill").stage.prune == PruneConfig(t_main=2.0)
     # Off, the fill's cache key does not see the thresholds: a change reruns prune alone.
-    off = [build_pipeline(load_config("lightsq", [f"prune.t_main={t}"])).node("fill").stage
+    off = [build_pipeline(load_config("lightsq", [f"prune.t_main={t}",
+                                                  "stage.fill.prune_in_loop=false"])).node("fill").stage
            for t in (1.0, 2.0)]
     assert off[0].params() == off[1].params() and off[0].prune is None
 

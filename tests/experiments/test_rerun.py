@@ -4,7 +4,8 @@ import pytest
 
 from experiments import rerun
 
-FAST = ["stage.voxelize.resolution=64"]
+# Pruning after the fill (not inside its loop): a threshold change then reruns prune onwards.
+FAST = ["stage.voxelize.resolution=64", "stage.fill.prune_in_loop=false"]
 DROP = ["prune.t_offcut=50", "prune.t_connector=50", "prune.t_main=50"]
 
 

@@ -34,17 +34,17 @@ def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file,
     assert mine["pure_share"] >= results["carve"]["pure_share"]
 
 
-def test_moving_structural_primitives_too_trades_a_little_structure_for_iou(shape_file, tmp_path):
+def test_moving_structural_primitives_a_voxel_raises_the_iou_and_keeps_the_parts(shape_file,
+                                                                                   tmp_path):
     path = shape_file("snowman", resolution=96)
     fixed, moved = (_job(path, "lightsq", tmp_path / "cache", "stage.voxelize.resolution=100",
                          f"stage.refine_joint.structural_max_move={m}") for m in (0, 1))
     assert moved.metrics["iou"] > fixed.metrics["iou"]
-    # The hat's box ends ~90 % inside the hat (the known parts meet where their radial
-    # distances tie, not along the crease): a voxel of move takes it just under the 90 %
-    # line, and no primitive falls far under it.
+    # The hat's box grows a voxel into the head where the two overlap already; no
+    # primitive ends under the 90 % line.
     scores = structure_scores(moved.abstraction.primitives, shapes.SHAPES["snowman"](),
                               moved.abstraction.frame, Grid(100))
-    assert min(scores["purity"]) >= 0.85
+    assert min(scores["purity"]) >= 0.9 and scores["parts_covered"] == 1.0
 
 
 def test_block_and_regrow_primitives_come_first_and_are_main(shape_file, tmp_path):

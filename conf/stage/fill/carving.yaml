@@ -4,9 +4,12 @@ _target_: lightsq.stages.fill.CarvingFill
 fit: ${fit}
 max_primitives: 200
 min_component_voxels: 30  # components smaller than this stay unfilled
-min_radius: 1.0       # ... and so do components whose deepest voxel centre is shallower
-min_new_voxels: 20    # an accepted primitive covers at least this many new voxels
-                      # (thin parts, prune.t_main=0.5: 0.5 and 40, docs/benchmarks.md)
+min_radius: 0.5       # ... and so do components whose deepest voxel centre is shallower
+                      # (voxels; with prune.t_main=0.5 the plates and rods under ~3 voxels
+                      # are filled, docs/benchmarks.md, Thin parts)
+min_new_voxels: 60    # an accepted primitive covers at least this many new voxels (40: N
+                      # +11 a mesh, IoU +0.007 on the 53, but slower: docs/benchmarks.md)
 min_precision: 0.7    # ... and at least this share of what it covers was still interior
-prune_in_loop: false  # true: skip components by their pruning category inside the loop,
-prune: ${prune}       # ... with config.yaml's shared `prune` thresholds (off: not used)
+prune_in_loop: true   # skip components by their pruning category inside the loop (§3.4,
+prune: ${prune}       # the paper's mode), with config.yaml's shared `prune` thresholds;
+                      # false: fit them all and let the prune node filter afterwards

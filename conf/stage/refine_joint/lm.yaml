@@ -9,5 +9,5 @@ tau_end: 1.0         # ... this
 band: 2.0            # residual voxels: the interior and sdf < band * tau_start outside
 max_move: 4.0        # voxels: each primitive's axes grow and its centre moves at most this
                      # far (beyond the band nothing would stop a primitive growing)
-structural_max_move: 0.0 # voxels the block and regrow primitives may move (0: fixed; 1:
-                         # IoU +0.008 on the 53, a snowman's hat slips under 90 % in its part)
+structural_max_move: 1.0 # voxels the block and regrow primitives may move (0: fixed; 1:
+                         # IoU +0.008 on the 53, the structure benchmark all pure still)
