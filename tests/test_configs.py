@@ -58,3 +58,12 @@ def test_fit_and_prune_settings_are_one_node_each_shared_by_the_stages():
 def test_stage_implementation_is_swappable_from_overrides():
     cfg = load_config("carve", ["stage/fill=marching_primitives"])
     assert cfg.stage.fill._target_.endswith("MarchingPrimitivesFill")
+
+
+def test_no_pruning_turns_the_fills_in_loop_pruning_off_too():
+    # The "w/o pruning" row: neither the prune node nor the fill's loop drops a candidate.
+    default = build_pipeline(load_config("lightsq"))
+    assert default.node("fill").stage.prune_in_loop and default.node("prune").stage.discard
+    none = build_pipeline(load_config("lightsq", ["stage/prune=none"]))
+    assert not none.node("fill").stage.prune_in_loop and not none.node("prune").stage.discard
+    assert none.node("fill").stage.prune is None
