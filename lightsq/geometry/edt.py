@@ -61,33 +61,31 @@ def _envelope(f, d, v, z):
 
 
 @njit(cache=True)
+def _envelope_plane(a, x, f, d, v, z):
+    """:func:`_envelope` of every line ``a[x, y, :]`` of one plane, in place."""
+    Y, Z = a.shape[1], a.shape[2]
+    for y in range(Y):
+        for k in range(Z):
+            f[k] = a[x, y, k]
+        _envelope(f[:Z], d[:Z], v, z)
+        for k in range(Z):
+            a[x, y, k] = d[k]
+
+
+@njit(cache=True)
 def _envelope_lines(a, f, d, v, z):
     """:func:`_envelope` of every line of ``a`` along its last axis, in place (``a`` may be
     a transposed view)."""
-    X, Y, Z = a.shape
-    for x in range(X):
-        for y in range(Y):
-            for k in range(Z):
-                f[k] = a[x, y, k]
-            _envelope(f[:Z], d[:Z], v, z)
-            for k in range(Z):
-                a[x, y, k] = d[k]
+    for x in range(a.shape[0]):
+        _envelope_plane(a, x, f, d, v, z)
 
 
 @njit(cache=True, parallel=True)
 def _envelope_lines_parallel(a, n):
-    """:func:`_envelope_lines` with the planes ``a[x]`` on all threads (each line is
-    independent, so the result is the same on any thread count)."""
-    X, Y, Z = a.shape
-    for x in prange(X):
-        f, d = np.empty(n), np.empty(n)
-        v, z = np.empty(n, np.int64), np.empty(n + 1)
-        for y in range(Y):
-            for k in range(Z):
-                f[k] = a[x, y, k]
-            _envelope(f[:Z], d[:Z], v, z)
-            for k in range(Z):
-                a[x, y, k] = d[k]
+    """:func:`_envelope_lines` with the planes on all threads, each with its own buffers
+    (every line is independent: the result is the same on any thread count)."""
+    for x in prange(a.shape[0]):
+        _envelope_plane(a, x, np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n + 1))
 
 
 @njit(cache=True)
