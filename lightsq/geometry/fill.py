@@ -4,7 +4,7 @@ The interior of the (carved) SDF is split into 26-connected components; the larg
 visited first, initialised at its maximal inscribed sphere (the deepest voxel of the
 component in the full, carved SDF; its depth is the radius), fitted, tested, and, when
 accepted, carved out of the SDF (Eq. 6) so later primitives cannot enter it. Components
-are relabelled after every accepted fit.
+are relabelled after every attempt (only those its carving or skipped ball touched).
 
 For every attempt the loop records the raw "SDF update history" that residual pruning
 (§3.4) classifies: the inscribed sphere and its updated voxels, grouped by the set of
@@ -25,7 +25,7 @@ from . import superquadric as sq
 from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
-from .labelkernels import interior_components
+from .labelkernels import interior_components, relabel_box
 from .prune import MAIN, PruneConfig, classify, keep, sphere_updates
 
 
@@ -146,6 +146,61 @@ class UpdateLog:
         return int(np.count_nonzero(inside)), groups
 
 
+class _Interior:
+    """The 26-connected components of the fill's ``(carved < 0) & ~skip``, kept up to
+    date by labelling again only the components a change touched: carving and skipping
+    only shrink the interior, so a component can split but never join another. The
+    choice is the one a labelling of the whole grid gives (largest, then deepest, then
+    first in raster order), at a fraction of its cost over a few hundred attempts.
+    """
+
+    def __init__(self, carved: np.ndarray, skip: np.ndarray):
+        self.carved, self.skip = carved, skip
+        self.labels = np.ones(carved.shape, np.int32)  # one component "1": all, relabelled
+        self.size = np.zeros(2, np.int64)
+        self.depth = np.zeros(2)
+        self.first = np.zeros(2, np.int64)
+        self.box = np.array([[0, 0, 0, 0, 0, 0], [0, 0, 0, *carved.shape]], np.int64)
+        self.alive = np.array([False, True])
+        self._relabel(np.array([1]))
+
+    def _relabel(self, ids: np.ndarray):
+        lo, hi = self.box[ids, :3].min(axis=0), self.box[ids, 3:].max(axis=0)
+        dead = np.zeros(len(self.alive), np.bool_)
+        dead[ids] = True
+        self.alive[ids] = False
+        n, size, depth, first, box = relabel_box(self.labels, self.carved, self.skip, dead,
+                                                 lo, hi, len(self.alive))
+        self.size = np.concatenate([self.size, size[1:]])
+        self.depth = np.concatenate([self.depth, depth[1:]])
+        self.first = np.concatenate([self.first, first[1:]])
+        self.box = np.concatenate([self.box, box[1:]])
+        self.alive = np.concatenate([self.alive, np.ones(n, bool)])
+
+    def changed(self, lo, hi):
+        """Voxels in the index box ``[lo, hi)`` were carved or skipped."""
+        sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+        ids = np.unique(self.labels[sl])
+        ids = ids[(ids > 0) & self.alive[ids]] if len(ids) else ids
+        if len(ids):
+            self._relabel(ids)
+
+    def next(self, cfg: FillConfig, V):
+        """The largest fillable component: voxel indices, deepest centre and its depth."""
+        ok = self.alive & (self.size >= cfg.min_component_voxels) & (self.depth >= cfg.min_radius * V)
+        cand = np.flatnonzero(ok)
+        if not len(cand):
+            return None
+        best = cand[np.lexsort((self.first[cand], -self.depth[cand], -self.size[cand]))[0]]
+        box = tuple(slice(int(a), int(b)) for a, b in zip(self.box[best, :3], self.box[best, 3:]))
+        local = np.nonzero(self.labels[box] == best)
+        vals = self.carved[box][local]
+        k = int(np.argmin(vals))
+        idx = tuple(i + b.start for i, b in zip(local, box))
+        center = -1.0 + V * (np.array([i[k] for i in idx], dtype=np.float64) + 0.5)
+        return idx, center, float(-vals[k])
+
+
 def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray | None = None,
                  start_index: int = 0) -> FillResult:
     """Fill the interior of ``sdf`` with superquadrics, carving after each one.
@@ -168,6 +223,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     unfilled = np.zeros(grid.shape, dtype=np.uint8)
     field = Field(carved, grid)
     V = grid.voxel
+    interior = _Interior(carved, skip)
     prims, attempts = [], []
     main = set(range(start_index))  # earlier stages' primitives are main (§3.4)
     failures = 0
@@ -175,7 +231,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         if cfg.max_failures is not None and failures >= cfg.max_failures:
             break
         report("primitives", len(prims), cfg.max_primitives)
-        comp = _next_component(carved, skip, cfg, V)
+        comp = interior.next(cfg, V)
         if comp is None:
             break
         idx, center, radius = comp
@@ -202,6 +258,7 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         if ok:
             params = state.params()
             carve_into(carved, grid, params, owner, index)
+            interior.changed(*carve_box(grid, params))
             updates.add(owner, grid, params, index)
             prims.append(params)
             if cfg.prune is not None and category == MAIN:
@@ -212,6 +269,8 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
             where = tuple(i[ball] for i in idx)
             skip[where] = True
             unfilled[where] = REASONS.index(reason)
+            if len(where[0]):
+                interior.changed([w.min() for w in where], [w.max() + 1 for w in where])
     _mark_leftovers(unfilled, carved, skip, cfg, V, _stop_reason(len(prims), len(attempts),
                                                                   failures, cfg))
     return FillResult(prims, carved, owner, attempts, unfilled)
@@ -254,22 +313,3 @@ def _components(carved, skip):
     box = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
     return box, interior, labels, sizes, depth
 
-
-def _next_component(carved, skip, cfg: FillConfig, V):
-    """The largest fillable component: voxel indices, deepest centre and its depth."""
-    comps = _components(carved, skip)
-    if comps is None:
-        return None
-    box, _, labels, sizes, depth = comps
-    sizes, depth = sizes[1:], depth[1:]
-    ok = (sizes >= cfg.min_component_voxels) & (depth >= cfg.min_radius * V)
-    if not np.any(ok):
-        return None
-    order = np.lexsort((-depth, -sizes))
-    best = next(i for i in order if ok[i])
-    local = np.nonzero(labels == best + 1)
-    vals = carved[box][local]
-    k = int(np.argmin(vals))
-    idx = tuple(i + b.start for i, b in zip(local, box))
-    center = -1.0 + V * (np.array([i[k] for i in idx], dtype=np.float64) + 0.5)
-    return idx, center, float(-vals[k])

@@ -10,7 +10,8 @@ thousands of small parts a search cuts.
 * :func:`interior_components`: the components of the still-fillable interior, their
   sizes and depths, which the carving fill asks for before every fit
   (:mod:`lightsq.geometry.fill`); what a bounding box, ``ndimage.label`` and two
-  reductions gave.
+  reductions gave. :func:`relabel_box` labels again only the components a carve or a
+  skip touched, which the fill keeps between attempts.
 """
 
 from __future__ import annotations
@@ -226,3 +227,51 @@ def interior_components(carved, skip):
                     size[lab] += 1
                     depth[lab] = max(depth[lab], -carved[lo[0] + i, lo[1] + j, lo[2] + k])
     return lo, hi, inside, labels, size, depth
+
+
+@njit(cache=True)
+def relabel_box(labels, carved, skip, dead, lo, hi, first_id):
+    """Label again, in place, the voxels of the components ``dead`` marks, inside the box
+    ``[lo, hi)`` that holds them: the ones still in ``(carved < 0) & ~skip`` get
+    components numbered from ``first_id`` by the raster order of their first voxels, the
+    others 0. Other components' voxels in the box are left alone (the interior only
+    shrinks, so no component can join another).
+
+    Returns ``(n, size, depth, first, box)`` of the new components ``first_id ..
+    first_id + n - 1`` (entry 0 unused): voxels, deepest ``-carved``, the flat index of
+    the first voxel, and ``(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)``.
+    """
+    a, b, c = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
+    m = np.zeros((a, b, c), np.bool_)
+    for i in range(a):
+        for j in range(b):
+            for k in range(c):
+                x, y, z = lo[0] + i, lo[1] + j, lo[2] + k
+                lab = labels[x, y, z]
+                if lab > 0 and dead[lab]:
+                    labels[x, y, z] = 0
+                    m[i, j, k] = carved[x, y, z] < 0 and not skip[x, y, z]
+    sub, n = _label(m, 0)
+    Y, Z = labels.shape[1], labels.shape[2]
+    size = np.zeros(n + 1, np.int64)
+    depth = np.zeros(n + 1)
+    first = np.full(n + 1, -1, np.int64)
+    box = np.empty((n + 1, 6), np.int64)
+    box[:, :3] = np.iinfo(np.int64).max
+    box[:, 3:] = -1
+    for i in range(a):
+        for j in range(b):
+            for k in range(c):
+                s = sub[i, j, k]
+                if s == 0:
+                    continue
+                x, y, z = lo[0] + i, lo[1] + j, lo[2] + k
+                labels[x, y, z] = first_id + s - 1
+                if first[s] < 0:
+                    first[s] = (x * Y + y) * Z + z
+                size[s] += 1
+                depth[s] = max(depth[s], -carved[x, y, z])
+                box[s, 0], box[s, 3] = min(box[s, 0], x), max(box[s, 3], x + 1)
+                box[s, 1], box[s, 4] = min(box[s, 1], y), max(box[s, 4], y + 1)
+                box[s, 2], box[s, 5] = min(box[s, 2], z), max(box[s, 5], z + 1)
+    return n, size, depth, first, box

@@ -1,12 +1,15 @@
 import numpy as np
 import pytest
 
+from lightsq import shapes
+from lightsq.geometry import fill
 from lightsq.geometry import superquadric as sq
-from lightsq.geometry.carve import carve_into
+from lightsq.geometry.carve import carve_box, carve_into
 from lightsq.geometry.fill import FillConfig, UpdateLog, carving_fill
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.prune import PruneConfig, prune_history, sphere_updates
 from lightsq.geometry.history import FillHistory
+from lightsq.geometry.labelkernels import interior_components
 
 
 def _field(grid, prims):
@@ -139,3 +142,39 @@ def test_max_failures_stops_after_that_many_rejected_fits_in_a_row():
     assert len(capped.attempts) == 2
     # Accepted fits reset the count: with normal settings the cap changes nothing here.
     assert len(carving_fill(sdf, grid, FillConfig(max_failures=1)).primitives) == 4
+
+
+def test_the_kept_components_choose_as_a_labelling_of_the_whole_grid_does():
+    # The fill relabels only the components a carve or a skip touched; after each of a
+    # run of random carves and skipped balls it must pick the component (and its deepest
+    # voxel) that labelling the whole interior picks: largest, deepest, first in raster.
+    grid = Grid(40)
+    sdf = shapes.union_sdf(grid.centers(), shapes.table() + shapes.snowman())[0]
+    carved = sdf.reshape(grid.shape).astype(np.float32)
+    skip = np.zeros(grid.shape, bool)
+    cfg = FillConfig(min_component_voxels=5, min_radius=0.5)
+    kept = fill._Interior(carved, skip)
+    rng = np.random.default_rng(3)
+    for step in range(40):
+        lo, hi, inside, labels, size, depth = interior_components(carved, skip)
+        ok = np.flatnonzero((size >= 5) & (depth >= 0.5 * grid.voxel))
+        got = kept.next(cfg, grid.voxel)
+        if not len(ok):
+            assert got is None
+            break
+        best = ok[np.lexsort((ok, -depth[ok], -size[ok]))[0]]
+        local = np.nonzero(labels == best)
+        want = tuple(i + l for i, l in zip(local, lo))
+        assert all(np.array_equal(a, b) for a, b in zip(got[0], want))
+        assert got[2] == float(depth[best])
+        if step % 2:  # carve a random box-like superquadric
+            params = shapes.part([0.3, 0.3], rng.uniform(0.05, 0.3, 3), rng.uniform(-0.8, 0.8, 3))
+            carve_into(carved, grid, params)
+            kept.changed(*carve_box(grid, params))
+        else:  # skip a ball around the chosen component's deepest voxel
+            idx, center, radius = got
+            pts = grid.point_of(np.stack(idx, axis=1))
+            ball = np.sum((pts - center) ** 2, axis=1) <= (radius + grid.voxel) ** 2
+            where = tuple(i[ball] for i in idx)
+            skip[where] = True
+            kept.changed([w.min() for w in where], [w.max() + 1 for w in where])
