@@ -73,6 +73,7 @@ class _Box:
             self.lo = np.zeros(3, int)
             self.mask = np.zeros((0, 0, 0), bool)
         self.hi = self.lo + np.array(self.mask.shape)
+        self.volume = int(np.count_nonzero(self.mask))
         self.grown = None  # the mask dilated by the merge reach, once asked for (_near)
 
     def sl(self, lo=None):
@@ -101,21 +102,21 @@ class _Coverage:
         self.inter = int(np.count_nonzero(covered & interior))
         self.union = int(np.count_nonzero(covered))
 
-    def iou(self, d_inter: int = 0, d_union: int = 0, d_mass: int = 0) -> float:
+    def iou(self, d_inter: int = 0, d_union: int = 0) -> float:
         inter = self.inter + d_inter
         total = self.n_interior + self.union + d_union - inter
         return inter / total if total else 1.0
 
     def cost(self, delta) -> float:
         d_inter, d_union, d_mass = delta
-        return (self.iou() - self.iou(*delta)
+        return (self.iou() - self.iou(d_inter, d_union)
                 + self.overlap_cost * (d_mass - d_union) / max(self.union, 1))
 
     def drop_delta(self, b: _Box):
         """The delta of removing ``b``: it loses the voxels only it covers."""
         only = (self.counts[b.sl()] == 1) & b.mask
         return (-int(np.count_nonzero(only & self.interior[b.sl()])), -int(np.count_nonzero(only)),
-                -int(np.count_nonzero(b.mask)))
+                -b.volume)
 
     def replace_delta(self, old, new):
         """The delta of replacing the boxes ``old`` by ``new``, on their joint box."""
@@ -133,8 +134,7 @@ class _Coverage:
         was, now = before > 0, after > 0
         return (int(np.count_nonzero(now & inside)) - int(np.count_nonzero(was & inside)),
                 int(np.count_nonzero(now)) - int(np.count_nonzero(was)),
-                sum(int(np.count_nonzero(b.mask)) for b in new)
-                - sum(int(np.count_nonzero(b.mask)) for b in old))
+                sum(b.volume for b in new) - sum(b.volume for b in old))
 
     def apply(self, old, new, delta):
         for b in old:

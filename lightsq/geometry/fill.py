@@ -180,8 +180,8 @@ class _Interior:
     def changed(self, lo, hi):
         """Voxels in the index box ``[lo, hi)`` were carved or skipped."""
         sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
-        ids = np.unique(self.labels[sl])
-        ids = ids[(ids > 0) & self.alive[ids]] if len(ids) else ids
+        ids = np.unique(self.labels[sl])  # every label on the grid is a live component's
+        ids = ids[ids > 0]
         if len(ids):
             self._relabel(ids)
 

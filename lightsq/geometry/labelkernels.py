@@ -139,6 +139,24 @@ def _glue_targets(labels, n, cut, min_voxels):
 
 
 @njit(cache=True)
+def _no_boxes(n):
+    """``(n + 1, 6)`` boxes ``(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)``, empty, for
+    :func:`_grow`."""
+    box = np.empty((n + 1, 6), np.int64)
+    box[:, :3] = np.iinfo(np.int64).max
+    box[:, 3:] = -1
+    return box
+
+
+@njit(cache=True, inline="always")
+def _grow(box, l, x, y, z):
+    """Grow box ``l`` to hold voxel ``(x, y, z)`` (``hi`` exclusive)."""
+    box[l, 0], box[l, 3] = min(box[l, 0], x), max(box[l, 3], x + 1)
+    box[l, 1], box[l, 4] = min(box[l, 1], y), max(box[l, 4], y + 1)
+    box[l, 2], box[l, 5] = min(box[l, 2], z), max(box[l, 5], z + 1)
+
+
+@njit(cache=True)
 def cut_pieces(m, cut, min_voxels):
     """The pieces of part ``m`` cut between rows ``cut - 1`` and ``cut`` of axis 0.
 
@@ -163,9 +181,7 @@ def cut_pieces(m, cut, min_voxels):
     glued = np.any(target != np.arange(n + 1))
     X, Y, Z = m.shape
     size = np.zeros(n + 1, np.int64)
-    box = np.empty((n + 1, 6), np.int64)
-    box[:, :3] = np.iinfo(np.int64).max
-    box[:, 3:] = -1
+    box = _no_boxes(n)
     for i in range(X):
         for j in range(Y):
             for k in range(Z):
@@ -176,9 +192,7 @@ def cut_pieces(m, cut, min_voxels):
                     l = target[l]
                     labels[i, j, k] = l
                 size[l] += 1
-                box[l, 0], box[l, 3] = min(box[l, 0], i), max(box[l, 3], i + 1)
-                box[l, 1], box[l, 4] = min(box[l, 1], j), max(box[l, 4], j + 1)
-                box[l, 2], box[l, 5] = min(box[l, 2], k), max(box[l, 5], k + 1)
+                _grow(box, l, i, j, k)
     return labels, size, box
 
 
@@ -256,9 +270,7 @@ def relabel_box(labels, carved, skip, dead, lo, hi, first_id):
     size = np.zeros(n + 1, np.int64)
     depth = np.zeros(n + 1)
     first = np.full(n + 1, -1, np.int64)
-    box = np.empty((n + 1, 6), np.int64)
-    box[:, :3] = np.iinfo(np.int64).max
-    box[:, 3:] = -1
+    box = _no_boxes(n)
     for i in range(a):
         for j in range(b):
             for k in range(c):
@@ -271,7 +283,5 @@ def relabel_box(labels, carved, skip, dead, lo, hi, first_id):
                     first[s] = (x * Y + y) * Z + z
                 size[s] += 1
                 depth[s] = max(depth[s], -carved[x, y, z])
-                box[s, 0], box[s, 3] = min(box[s, 0], x), max(box[s, 3], x + 1)
-                box[s, 1], box[s, 4] = min(box[s, 1], y), max(box[s, 4], y + 1)
-                box[s, 2], box[s, 5] = min(box[s, 2], z), max(box[s, 5], z + 1)
+                _grow(box, s, x, y, z)
     return n, size, depth, first, box

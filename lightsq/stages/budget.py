@@ -23,9 +23,11 @@ from . import keys
 @dataclass(frozen=True)
 class GreedyBudget(Stage):
     """Drop a primitive or merge two neighbours (refitted), cheapest IoU first, until at
-    most ``max_primitives`` are left (``None``: no count), and on while the voxel IoU stays
-    within ``max_iou_loss`` of the input's (``None``: only while a step raises it): a
-    compaction that removes what the shape can spare, wherever the count lands.
+    most ``max_primitives`` are left (``None``: no count), and on while the steps past it
+    cost at most ``max_iou_loss`` in all (voxel IoU, plus ``overlap_cost`` times the
+    overlap they add; ``None``: only while a step raises the IoU): a compaction that
+    removes what the shape can spare, wherever the count lands. ``merge=False``: drops
+    only; ``drop=False``: merges only.
 
     ``reach`` (voxels): merge only primitives this close; ``max_fits``: new merge fits per
     step; ``fit``: the merged primitives' fit settings. A merged primitive keeps the stage

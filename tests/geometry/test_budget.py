@@ -132,6 +132,7 @@ def test_merges_only_keep_every_input_and_drops_only_merge_none(table_pieces):
 def _box(lo, shape):
     box = budget._Box.__new__(budget._Box)
     box.lo, box.mask, box.grown = np.array(lo), np.ones(shape, bool), None
+    box.volume = int(box.mask.sum())
     box.hi = box.lo + np.array(shape)
     return box
 
