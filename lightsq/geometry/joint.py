@@ -158,43 +158,49 @@ class _Voxels:
         self.voxel = grid.voxel
 
 
-def _foreign(parts, structural, idx, d1, a1):
-    """``foreign(k) -> (n,) bool``: voxels a structural primitive ``k`` must not newly
-    cover (of another part, not inside it at the start); None without parts."""
-    if parts is None or structural is None or not any(structural):
-        return None
-    label = np.asarray(parts)[tuple(idx.T)]
-    start = np.where(d1 < 0.0, a1, -1)
-    home = {}
-    for k, is_structural in enumerate(structural):
-        mine = label[(start == k) & (label >= 0)]
-        if is_structural and len(mine):
-            home[k] = int(np.bincount(mine).argmax())
+class _Foreign:
+    """Where each structural primitive must not newly cover: the voxels of another part
+    than its own (the one most of its voxels are in at the start) that it did not cover
+    at the start."""
 
-    def foreign(k):
-        if k not in home:
+    def __init__(self, label: np.ndarray, start: np.ndarray, home: np.ndarray):
+        self.label, self.start, self.home = label, start, home  # home[k]: -1 for none
+
+    @classmethod
+    def build(cls, parts, structural, idx, d1, a1):
+        """The rule for the residual voxels ``idx``, or None without parts."""
+        if parts is None or structural is None or not any(structural):
             return None
-        return (label >= 0) & (label != home[k]) & (start != k)
-    return foreign
+        label = np.asarray(parts)[tuple(idx.T)]
+        start = np.where(d1 < 0.0, a1, -1)
+        home = np.full(len(structural), -1, np.int64)
+        for k, is_structural in enumerate(structural):
+            mine = label[(start == k) & (label >= 0)]
+            if is_structural and len(mine):
+                home[k] = int(np.bincount(mine).argmax())
+        return cls(label, start, home)
 
+    def of(self, k: int):
+        """``(n,)`` bool: the voxels foreign to primitive ``k``, or None (no part)."""
+        if self.home[k] < 0:
+            return None
+        return (self.label >= 0) & (self.label != self.home[k]) & (self.start != k)
 
-def _trespass(d1, a1, foreign):
-    """``(n,)`` bool: voxels whose nearest primitive covers them although foreign to it."""
-    out = np.zeros(len(d1), bool)
-    if foreign is None:
-        return out
-    for k in np.unique(a1[d1 < 0.0]):
-        f = foreign(int(k))
-        if f is not None:
-            out |= (a1 == k) & (d1 < 0.0) & f
-    return out
+    def trespass(self, d1, a1):
+        """``(n,)`` bool: voxels whose nearest primitive covers them although foreign."""
+        home = self.home[np.maximum(a1, 0)]
+        return ((d1 < 0.0) & (a1 >= 0) & (home >= 0) & (self.label >= 0)
+                & (self.label != home) & (self.start != a1))
 
 
 def _cost(d1, a1, d2, target, tau, lam, foreign=None):
     fit = np.clip(np.minimum(d1, 1e9), -tau, tau) - target
     over = np.where(d2 < 0.0, d2, 0.0)
-    cross = np.where(_trespass(d1, a1, foreign), d1, 0.0)
-    return float(np.sum(fit * fit) + lam * (np.sum(over * over) + np.sum(cross * cross)))
+    cost = float(np.sum(fit * fit) + lam * np.sum(over * over))
+    if foreign is not None:
+        cross = np.where(foreign.trespass(d1, a1), d1, 0.0)
+        cost += lam * float(np.sum(cross * cross))
+    return cost
 
 
 def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointConfig,
@@ -241,29 +247,33 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     bounds = [(np.minimum(np.log(np.exp(s.log_a) + move), hi_log), s.t - move, s.t + move)
               for s, move in zip(states, moves)]
     d1, a1, _, _ = _Union(states, V).nearest(voxels, 0.0)   # read only below 0
-    foreign = _foreign(parts, structural, idx, d1, a1)
+    foreign = _Foreign.build(parts, structural, idx, d1, a1)
     frozen = [move <= 0.0 for move in moves]
     n = cfg.iterations
     lam = float(cfg.overlap_weight)
     mu = 1e-2
+    near = None
     for it in range(n):
         frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
         target = np.clip(values, -tau, tau)
-        union = _Union(states, cfg.band * tau + V)
-        d1, a1, d2, a2 = union.nearest(voxels, tau)
+        # The accepted trial's distances are exact below the previous, larger truncation,
+        # so they are this iteration's too (a larger pad only adds values above it).
+        d1, a1, d2, a2 = near if near is not None else _Union(states, cfg.band * tau + V) \
+            .nearest(voxels, tau)
+        near = None
         cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
         own, second = _groups(a1, len(states)), _groups(a2, len(states))
         steps = [None if frozen[k] else
                  _step_system(states[k], points, d1, d2, own[k], second[k], target, tau, lam,
-                              None if foreign is None else foreign(k))
+                              None if foreign is None else foreign.of(k))
                  for k in range(len(states))]
         for _ in range(4):
             trial = [s if sys is None else _moved(s, _solve(sys, mu), lo_log, bound)
                      for s, sys, bound in zip(states, steps, bounds)]
-            t1, b1, t2, _ = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
+            t1, b1, t2, b2 = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
             if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
-                states, mu = trial, max(mu / 3.0, 1e-6)
+                states, mu, near = trial, max(mu / 3.0, 1e-6), (t1, b1, t2, b2)
                 break
             mu *= 4.0
     return states
@@ -279,7 +289,9 @@ def _moved(state: SQState, step: np.ndarray, lo_log: float, bound) -> SQState:
 
 def _groups(owner: np.ndarray, m: int) -> list[np.ndarray]:
     """The points of each primitive ``0..m-1`` by ``owner`` (-1: none), in ascending order."""
-    order = np.argsort(owner, kind="stable")
+    # A stable sort of 16-bit keys is a radix sort (the common case: under 32767 primitives).
+    keys = owner.astype(np.int16) if m < np.iinfo(np.int16).max else owner
+    order = np.argsort(keys, kind="stable")
     ends = np.cumsum(np.bincount(owner + 1, minlength=m + 1))
     return np.split(order, ends[:-1])[1:]
 
@@ -288,7 +300,7 @@ def _step_system(state, points, d1, d2, own, second, target, tau, lam, mine=None
     """Gauss-Newton system ``(H, g)`` of one primitive's residuals, or None.
 
     ``own``: the points it is nearest at, ``second``: those it is second nearest at (both
-    ascending); ``mine``: where it must not newly cover (:func:`_foreign`), or None.
+    ascending); ``mine``: where it must not newly cover (:meth:`_Foreign.of`), or None.
     """
     fit = own[np.abs(d1[own]) < tau]
     over = second[d2[second] < 0.0]
