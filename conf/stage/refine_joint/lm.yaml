@@ -2,7 +2,8 @@
 # the union's distance the minimum of the radial distances (Eq. 4), with a penalty where
 # two primitives overlap (see lightsq/geometry/joint.py).
 _target_: lightsq.stages.refine.JointRefine
-iterations: 8        # Gauss-Newton steps of all primitives at once (0: pass through)
+iterations: 24       # Gauss-Newton steps of all primitives at once (0: pass through; 8:
+                     # IoU -0.002 on the 53, docs/benchmarks.md)
 overlap_weight: 10.0 # lambda: weight of the overlap residual against the TSDF matching
 tau_start: 2.0       # truncation, voxels, annealed down to ...
 tau_end: 1.0         # ... this
