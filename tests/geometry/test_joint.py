@@ -148,3 +148,49 @@ def test_structural_primitives_move_at_most_structural_max_move():
     # a primitive that is not structural takes the larger bound
     free = refine_joint([start], sdf, GRID, cfg, parts, [False])[0]
     assert np.exp(free.log_a).max() > 0.15 + 2.5 * GRID.voxel
+
+
+def test_distances_of_a_larger_truncation_serve_a_smaller_one():
+    # The refinement reuses an accepted trial's distances, taken at the previous (larger)
+    # truncation with its larger pad, as the next iteration's: below the smaller
+    # truncation they must be those a fresh query gives.
+    from scipy.spatial.transform import Rotation
+
+    from lightsq.geometry.joint import _Union, _Voxels
+
+    rng = np.random.default_rng(5)
+    states = [SQState(rng.uniform(0.2, 1.8, 2), np.log(rng.uniform(0.1, 0.4, 3)),
+                      Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.4, 0.4, 3))
+              for s in rng.integers(0, 10**6, 10)]
+    voxels = _Voxels(np.argwhere(np.ones(GRID.shape, bool)), GRID)
+    V, band = GRID.voxel, 2.0
+    big, small = 2.0 * V, 1.2 * V
+    reused = _Union(states, band * big + V).nearest(voxels, big)
+    fresh = _Union(states, band * small + V).nearest(voxels, small)
+    for got, owner, want, want_owner in ((reused[0], reused[1], fresh[0], fresh[1]),
+                                         (reused[2], reused[3], fresh[2], fresh[3])):
+        below = want < small
+        assert below.sum() > 500 and (got >= small).sum() > 500
+        np.testing.assert_array_equal(got[below], want[below])
+        np.testing.assert_array_equal(owner[below], want_owner[below])
+        assert np.all(want[got >= small] >= small)
+
+
+def test_trespass_is_a_primitive_covering_what_is_foreign_to_it():
+    from lightsq.geometry.joint import _Foreign
+
+    rng = np.random.default_rng(6)
+    n, m = 5000, 6
+    label = rng.integers(-1, 3, n)                    # -1: in no part
+    start = rng.integers(-1, m, n)                    # who covered each voxel at the start
+    home = np.array([0, 1, -1, 2, 0, -1])             # -1: not structural
+    rule = _Foreign(label, start, home)
+    d1, a1 = rng.normal(size=n), rng.integers(-1, m, n)
+    want = np.zeros(n, bool)
+    for k in range(m):
+        mine = rule.of(k)
+        if mine is not None:
+            want |= (a1 == k) & (d1 < 0) & mine
+    got = rule.trespass(d1, a1)
+    assert want.sum() > 100
+    np.testing.assert_array_equal(got, want)
