@@ -13,5 +13,5 @@ reach: 2.0     # merge only primitives this close (voxels)
 max_fits: 4    # new merge fits per step (the likeliest cheap merges first)
 # Then the kept primitives are refined together, every one moving (lightsq/geometry/joint.py),
 # when the budget removed any: steps (0: none) and the overlap penalty's weight.
-refine_iterations: 8
+refine_iterations: 24  # as the joint refinement node (conf/stage/refine_joint/lm.yaml)
 overlap_weight: 10.0
