@@ -95,15 +95,20 @@ def test_the_two_nearest_distances_skip_no_primitive_that_matters():
     np.testing.assert_array_equal(a2[found], order[found, 1])
 
 
-def test_the_two_nearest_distances_are_exact_below_the_cutoff():
+def _ten_random_primitives(seed):
+    """Ten superquadrics of random shape, size, rotation and centre, overlapping on GRID."""
     from scipy.spatial.transform import Rotation
 
+    rng = np.random.default_rng(seed)
+    return [SQState(rng.uniform(0.2, 1.8, 2), np.log(rng.uniform(0.1, 0.4, 3)),
+                    Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.4, 0.4, 3))
+            for s in rng.integers(0, 10**6, 10)]
+
+
+def test_the_two_nearest_distances_are_exact_below_the_cutoff():
     from lightsq.geometry.joint import _Union, _Voxels
 
-    rng = np.random.default_rng(4)
-    states = [SQState(rng.uniform(0.2, 1.8, 2), np.log(rng.uniform(0.1, 0.4, 3)),
-                      Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.4, 0.4, 3))
-              for s in rng.integers(0, 10**6, 10)]
+    states = _ten_random_primitives(4)
     voxels = _Voxels(np.argwhere(np.ones(GRID.shape, bool)), GRID)
     union = _Union(states, pad=0.2)
     exact = union.nearest(voxels)
@@ -154,14 +159,9 @@ def test_distances_of_a_larger_truncation_serve_a_smaller_one():
     # The refinement reuses an accepted trial's distances, taken at the previous (larger)
     # truncation with its larger pad, as the next iteration's: below the smaller
     # truncation they must be those a fresh query gives.
-    from scipy.spatial.transform import Rotation
-
     from lightsq.geometry.joint import _Union, _Voxels
 
-    rng = np.random.default_rng(5)
-    states = [SQState(rng.uniform(0.2, 1.8, 2), np.log(rng.uniform(0.1, 0.4, 3)),
-                      Rotation.random(random_state=int(s)).as_matrix(), rng.uniform(-0.4, 0.4, 3))
-              for s in rng.integers(0, 10**6, 10)]
+    states = _ten_random_primitives(5)
     voxels = _Voxels(np.argwhere(np.ones(GRID.shape, bool)), GRID)
     V, band = GRID.voxel, 2.0
     big, small = 2.0 * V, 1.2 * V
