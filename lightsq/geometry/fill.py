@@ -49,6 +49,12 @@ class FillConfig:
     min_component_voxels: int = 30  # smaller components are left unfilled
     min_radius: float = 1.0  # components whose inscribed radius is below are left unfilled
     min_new_voxels: int = 20  # an accepted primitive covers at least this many new voxels
+    #: ... and at least this share of the shape's interior voxels (the larger of the two
+    #: binds). A primitive's gain in voxel IoU is about its new voxels over the interior,
+    #: so a share spends primitives alike on every shape; a count alone asks as many voxels
+    #: of a thin shape's primitive (a small interior, each voxel a larger share) as of a
+    #: bulky one's. 0: the count alone.
+    min_new_share: float = 0.0
     min_precision: float = 0.7  # share of its covered voxels that were still interior
     min_volume_ratio: float = 0.5  # covered voxel volume / analytic volume
     max_attempts: int = 400
@@ -90,9 +96,9 @@ class FillResult:
     unfilled: np.ndarray  # (r,r,r) uint8, index into REASONS of why a voxel was left
 
 
-def _rejection(field: Field, state: SQState, cfg: FillConfig) -> str:
-    """Why a fit is not kept ("" when it is): it must cover enough still-interior voxels,
-    mostly interior ones, and its voxels must account for at least ``min_volume_ratio`` of
+def _rejection(field: Field, state: SQState, cfg: FillConfig, min_new: float) -> str:
+    """Why a fit is not kept ("" when it is): it must cover at least ``min_new``
+    still-interior voxels, mostly interior ones, and its voxels must account for at least ``min_volume_ratio`` of
     its analytic volume: a sheet thinner than a voxel slips between voxel centres, so the
     cost never sees it."""
     lo, hi = box_of(state, field.grid.voxel)
@@ -103,7 +109,7 @@ def _rejection(field: Field, state: SQState, cfg: FillConfig) -> str:
     n_cov = int(np.count_nonzero(cov))
     n_new = int(np.count_nonzero(cov & (vals < 0)))
     s, a, _, _ = state.params()
-    if n_new < cfg.min_new_voxels:
+    if n_new < min_new:
         return "new_voxels"
     if n_new < cfg.min_precision * max(n_cov, 1):
         return "precision"
@@ -223,6 +229,10 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
     unfilled = np.zeros(grid.shape, dtype=np.uint8)
     field = Field(carved, grid)
     V = grid.voxel
+    # The shape's interior: what is still interior, and what an earlier stage carved (its
+    # owner marks every interior voxel its carving changed).
+    shape_voxels = int(np.count_nonzero((carved < 0) | (owner >= 0)))
+    min_new = max(cfg.min_new_voxels, cfg.min_new_share * shape_voxels)
     interior = _Interior(carved, skip)
     prims, attempts = [], []
     main = set(range(start_index))  # earlier stages' primitives are main (§3.4)
@@ -247,8 +257,8 @@ def carving_fill(sdf: np.ndarray, grid: Grid, cfg: FillConfig, owner: np.ndarray
         if not pruned:
             init = moment_init(pts, center, radius, V, cfg.init_reach)
             state = fit_superquadric(field, init, cfg.fit)
-            reason = _rejection(field, state, cfg)
-            if reason and not _rejection(field, init, cfg):
+            reason = _rejection(field, state, cfg, min_new)
+            if reason and not _rejection(field, init, cfg, min_new):
                 state, reason = init, ""
             ok = not reason
         attempts.append(Attempt(center, radius, len(pts), ok, index if ok else -1,

@@ -37,6 +37,7 @@ class CarvingFill(Stage):
     min_component_voxels: int = 30
     min_radius: float = 1.0
     min_new_voxels: int = 20
+    min_new_share: float = 0.0
     min_precision: float = 0.7
     #: The paper's exact pruning: skip a component inside the loop when its inscribed
     #: sphere is below its category's threshold (``prune``; the prune node's defaults
@@ -53,7 +54,7 @@ class CarvingFill(Stage):
         return FillConfig(fit=self.fit, max_primitives=self.max_primitives,
                           min_component_voxels=self.min_component_voxels,
                           min_radius=self.min_radius, min_new_voxels=self.min_new_voxels,
-                          min_precision=self.min_precision, prune=self.prune)
+                          min_new_share=self.min_new_share, min_precision=self.min_precision, prune=self.prune)
 
     def _fill(self, sdf, grid, prior=(), owner=None):
         # Small repeated LM solves run ~10x slower with two BLAS threads than with one.

@@ -178,3 +178,24 @@ def test_the_kept_components_choose_as_a_labelling_of_the_whole_grid_does():
             where = tuple(i[ball] for i in idx)
             skip[where] = True
             kept.changed([w.min() for w in where], [w.max() + 1 for w in where])
+
+
+def test_min_new_share_asks_a_share_of_the_whole_shape_including_what_was_carved_before():
+    grid = Grid(40)
+    big = (np.array([0.2, 0.2]), np.array([0.5, 0.4, 0.4]), np.eye(3), np.array([-0.3, 0, 0]))
+    ball = (np.array([1.0, 1.0]), np.full(3, 0.15), np.eye(3), np.array([0.6, 0, 0]))
+    sdf = _field(grid, [big, ball])
+    share = np.count_nonzero(_field(grid, [ball]) < 0) / np.count_nonzero(sdf < 0)
+    assert share < 0.05  # the ball is a small part of the shape
+    assert len(carving_fill(sdf, grid, FillConfig()).primitives) == 2
+    assert len(carving_fill(sdf, grid, FillConfig(min_new_share=0.5 * share)).primitives) == 2
+    alone = carving_fill(sdf, grid, FillConfig(min_new_share=1.5 * share))
+    assert len(alone.primitives) == 1 and alone.primitives[0][3][0] < 0  # the box alone
+    # With the box carved by an earlier stage, the ball is all that is left of the interior,
+    # yet the share is still of the whole shape's: it stays too small.
+    carved, owner = sdf.copy(), np.full(grid.shape, -1, np.int32)
+    carve_into(carved, grid, big, owner, 0)
+    assert carving_fill(carved, grid, FillConfig(min_new_share=1.5 * share), owner=owner,
+                        start_index=1).primitives == []
+    assert len(carving_fill(carved, grid, FillConfig(min_new_share=0.5 * share), owner=owner,
+                            start_index=1).primitives) == 1

@@ -9,6 +9,8 @@ min_radius: 0.5       # ... and so do components whose deepest voxel centre is s
                       # are filled, docs/benchmarks.md, Thin parts)
 min_new_voxels: 60    # an accepted primitive covers at least this many new voxels (40: N
                       # +11 a mesh, IoU +0.007 on the 53, but slower: docs/benchmarks.md)
+min_new_share: 0.0    # ... and at least this share of the shape's interior (the larger binds;
+                      # 0: the count alone)
 min_precision: 0.7    # ... and at least this share of what it covers was still interior
 prune_in_loop: true   # skip components by their pruning category inside the loop (§3.4,
 prune: ${prune}       # the paper's mode), with config.yaml's shared `prune` thresholds;
