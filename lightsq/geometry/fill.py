@@ -98,9 +98,9 @@ class FillResult:
 
 def _rejection(field: Field, state: SQState, cfg: FillConfig, min_new: float) -> str:
     """Why a fit is not kept ("" when it is): it must cover at least ``min_new``
-    still-interior voxels, mostly interior ones, and its voxels must account for at least ``min_volume_ratio`` of
-    its analytic volume: a sheet thinner than a voxel slips between voxel centres, so the
-    cost never sees it."""
+    still-interior voxels, mostly interior ones, and its voxels must account for at least
+    ``min_volume_ratio`` of its analytic volume: a sheet thinner than a voxel slips between
+    voxel centres, so the cost never sees it."""
     lo, hi = box_of(state, field.grid.voxel)
     pts, vals, _ = field.box(lo, hi)
     if len(pts) == 0:

@@ -54,7 +54,8 @@ class CarvingFill(Stage):
         return FillConfig(fit=self.fit, max_primitives=self.max_primitives,
                           min_component_voxels=self.min_component_voxels,
                           min_radius=self.min_radius, min_new_voxels=self.min_new_voxels,
-                          min_new_share=self.min_new_share, min_precision=self.min_precision, prune=self.prune)
+                          min_new_share=self.min_new_share,
+                          min_precision=self.min_precision, prune=self.prune)
 
     def _fill(self, sdf, grid, prior=(), owner=None):
         # Small repeated LM solves run ~10x slower with two BLAS threads than with one.
