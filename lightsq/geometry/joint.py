@@ -180,17 +180,18 @@ class _Foreign:
                 home[k] = int(np.bincount(mine).argmax())
         return cls(label, start, home)
 
+    def _foreign(self, home, k):
+        """The rule for primitive(s) ``k`` of part(s) ``home`` (scalars or per voxel)."""
+        return (self.label >= 0) & (self.label != home) & (self.start != k)
+
     def of(self, k: int):
         """``(n,)`` bool: the voxels foreign to primitive ``k``, or None (no part)."""
-        if self.home[k] < 0:
-            return None
-        return (self.label >= 0) & (self.label != self.home[k]) & (self.start != k)
+        return None if self.home[k] < 0 else self._foreign(self.home[k], k)
 
     def trespass(self, d1, a1):
         """``(n,)`` bool: voxels whose nearest primitive covers them although foreign."""
         home = self.home[np.maximum(a1, 0)]
-        return ((d1 < 0.0) & (a1 >= 0) & (home >= 0) & (self.label >= 0)
-                & (self.label != home) & (self.start != a1))
+        return (d1 < 0.0) & (a1 >= 0) & (home >= 0) & self._foreign(home, a1)
 
 
 def _cost(d1, a1, d2, target, tau, lam, foreign=None):
@@ -246,22 +247,22 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     moves = [V * (cfg.structural_max_move if st else cfg.max_move) for st in is_structural]
     bounds = [(np.minimum(np.log(np.exp(s.log_a) + move), hi_log), s.t - move, s.t + move)
               for s, move in zip(states, moves)]
-    d1, a1, _, _ = _Union(states, V).nearest(voxels, 0.0)   # read only below 0
-    foreign = _Foreign.build(parts, structural, idx, d1, a1)
+    # The current states' distances, exact below the truncation they were taken at. The
+    # truncation only shrinks, so they serve every later iteration until a step is
+    # accepted (a larger pad only adds values above it), and the structure rule, which
+    # reads them below 0.
+    tau = V * cfg.tau_start
+    near = _Union(states, cfg.band * tau + V).nearest(voxels, tau)
+    foreign = _Foreign.build(parts, structural, idx, near[0], near[1])
     frozen = [move <= 0.0 for move in moves]
     n = cfg.iterations
     lam = float(cfg.overlap_weight)
     mu = 1e-2
-    near = None
     for it in range(n):
         frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
         target = np.clip(values, -tau, tau)
-        # The accepted trial's distances are exact below the previous, larger truncation,
-        # so they are this iteration's too (a larger pad only adds values above it).
-        d1, a1, d2, a2 = near if near is not None else _Union(states, cfg.band * tau + V) \
-            .nearest(voxels, tau)
-        near = None
+        d1, a1, d2, a2 = near
         cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
         own, second = _groups(a1, len(states)), _groups(a2, len(states))
         steps = [None if frozen[k] else
