@@ -35,7 +35,7 @@ class GreedyBudget(Stage):
 
     When the budget removed any, the kept primitives are then refined together
     (:func:`~lightsq.geometry.joint.refine_joint`, ``refine_iterations`` steps, 0: none;
-    ``overlap_weight`` its lambda), every one of them moving, structural ones included:
+    ``overlap_weight`` its lambda, ``refine_tau_end`` its final truncation), every one of them moving, structural ones included:
     the few that are left stand for the whole shape, and each merge or drop leaves room
     its neighbours can take. The refined set is kept only if its voxel IoU is not lower
     (the refinement minimizes its own truncated-SDF and overlap cost, not the IoU).
@@ -58,6 +58,7 @@ class GreedyBudget(Stage):
     max_fits: int = 4
     refine_iterations: int = 8
     overlap_weight: float = 10.0
+    refine_tau_end: float = 1.0
 
     def __call__(self, unbudgeted_primitives, sdf, grid):
         prims = tuple(unbudgeted_primitives)
@@ -69,7 +70,8 @@ class GreedyBudget(Stage):
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
             refined = (refine_kept(kept, sdf, grid,
-                                   JointConfig(self.refine_iterations, self.overlap_weight))
+                                   JointConfig(self.refine_iterations, self.overlap_weight,
+                                               tau_end=self.refine_tau_end))
                        if self.refine_iterations > 0 and len(kept) < len(prims) else None)
         refine = refined is not None
         kept = refined if refine else kept

@@ -105,6 +105,18 @@ def test_what_the_budget_keeps_is_then_refined_together():
 
 
 
+def test_the_stage_refines_with_its_own_steps_weight_and_final_truncation(table_pieces,
+                                                                         monkeypatch):
+    seen = []
+    monkeypatch.setattr("lightsq.stages.budget.refine_kept",
+                        lambda kept, sdf, grid, cfg: seen.append(cfg))
+    sdf, pieces = table_pieces
+    prims = tuple(Primitive.make(i, *p) for i, p in enumerate(pieces))
+    GreedyBudget(max_primitives=2, fit=FIT, refine_iterations=5, overlap_weight=2.5,
+                 refine_tau_end=0.25)(prims, sdf, GRID)
+    assert [(c.iterations, c.overlap_weight, c.tau_end) for c in seen] == [(5, 2.5, 0.25)]
+
+
 def test_an_iou_allowance_compacts_without_a_count_and_stays_within_it(table_pieces):
     sdf, pieces = table_pieces
     start = _iou(sdf, pieces)

@@ -1,6 +1,10 @@
 """Joint refinement: a gap between two boxes closes, an overlap parts."""
 
+from pathlib import Path
+
 import numpy as np
+import pytest
+from omegaconf import OmegaConf
 
 from lightsq.geometry.fit import SQState
 from lightsq.geometry.grid import Grid
@@ -11,6 +15,19 @@ from lightsq import shapes
 GRID = Grid(40)
 BOXES = [shapes.part((0.2, 0.2), (0.3, 0.3, 0.3), (-0.3, 0.0, 0.0)),
          shapes.part((0.2, 0.2), (0.3, 0.3, 0.3), (0.3, 0.0, 0.0))]
+
+
+def _pipeline_default() -> JointConfig:
+    """The refinement as the pipeline runs it (conf/stage/refine_joint/lm.yaml)."""
+    conf = OmegaConf.load(Path(__file__).parents[2] / "conf/stage/refine_joint/lm.yaml")
+    return JointConfig(iterations=conf.iterations, overlap_weight=conf.overlap_weight,
+                       tau_start=conf.tau_start, tau_end=conf.tau_end, band=conf.band,
+                       max_move=conf.max_move)
+
+
+#: The paper-scale truncation (10 steps, lambda 10, tau 2 -> 1 voxels) and the pipeline's.
+SETTINGS = pytest.mark.parametrize("cfg", [JointConfig(iterations=10, overlap_weight=10.0),
+                                           _pipeline_default()], ids=["tau1", "default"])
 
 
 def _target():
@@ -32,23 +49,25 @@ def _measures(states, sdf):
     return iou, counts[union].sum() / union.sum()
 
 
-def test_a_gap_between_two_boxes_closes():
+@SETTINGS
+def test_a_gap_between_two_boxes_closes(cfg):
     sdf = _target()
     # Both shrunk along x away from the shared face: a 4-voxel gap between them.
     start = [_state((0.22, 0.3, 0.3), -0.38), _state((0.22, 0.3, 0.3), 0.38)]
     iou0, _ = _measures(start, sdf)
-    out = refine_joint(start, sdf, GRID, JointConfig(iterations=10))
+    out = refine_joint(start, sdf, GRID, cfg)
     iou1, overlap = _measures(out, sdf)
     assert iou0 < 0.8 and iou1 > 0.95 and overlap < 1.03
     assert out[0].t[0] < 0 < out[1].t[0]
 
 
-def test_two_overlapping_boxes_part():
+@SETTINGS
+def test_two_overlapping_boxes_part(cfg):
     sdf = _target()
     # Both grown along x into each other: 3 voxels of overlap.
     start = [_state((0.38, 0.3, 0.3), -0.22), _state((0.38, 0.3, 0.3), 0.22)]
     _, overlap0 = _measures(start, sdf)
-    out = refine_joint(start, sdf, GRID, JointConfig(iterations=10, overlap_weight=10.0))
+    out = refine_joint(start, sdf, GRID, cfg)
     iou1, overlap1 = _measures(out, sdf)
     assert overlap0 > 1.1 and overlap1 < 1.03 and iou1 > 0.95
 

@@ -12,6 +12,8 @@ fit: ${fit}
 reach: 2.0     # merge only primitives this close (voxels)
 max_fits: 4    # new merge fits per step (the likeliest cheap merges first)
 # Then the kept primitives are refined together, every one moving (lightsq/geometry/joint.py),
-# when the budget removed any: steps (0: none) and the overlap penalty's weight.
-refine_iterations: 24  # as the joint refinement node (conf/stage/refine_joint/lm.yaml)
-overlap_weight: 10.0
+# when the budget removed any: steps (0: none), the overlap penalty's weight and the
+# final truncation, as the joint refinement node (conf/stage/refine_joint/lm.yaml).
+refine_iterations: 24
+overlap_weight: 1.875
+refine_tau_end: 0.25
