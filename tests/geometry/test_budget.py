@@ -104,7 +104,6 @@ def test_what_the_budget_keeps_is_then_refined_together():
     assert voxel_iou(sdf < 0, joint, GRID) > voxel_iou(sdf < 0, plain, GRID) + 0.05
 
 
-
 def test_the_stage_refines_with_its_own_steps_weight_and_final_truncation(table_pieces,
                                                                          monkeypatch):
     seen = []
