@@ -22,6 +22,12 @@ budgets: null
 # Rerunning into the same folder replaces its results (the stage cache makes it quick).
 out: outputs/bench/${now:%Y-%m-%d_%H-%M-%S}
 
+# Every job also scores IoU and OR on a 96^3 check grid (conf/stage/evaluate), beside the
+# fit grid's: a setting tuned on the fit grid's centres alone can suit only them.
+stage:
+  evaluate:
+    check_resolution: 96
+
 bench:
   # Render preview.png (input | primitives) in each job (needs a renderer; skipped with a
   # warning where there is none) and compose contact_sheet.png from them.

@@ -32,6 +32,7 @@ RANGES = {
     "stage.budget.max_primitives": (1, None),
     "stage.voxelize.resolution": (8, MAX_RESOLUTION),
     "stage.multiscale.max_resolution": (8, MAX_RESOLUTION),
+    "stage.evaluate.check_resolution": (8, MAX_RESOLUTION),
     "stage.convex_split.max_convex_hull": (-1, None),
     "stage.canonicalize.max_normals": (1, None),
     "stage.export.n_lat": (3, 1024),

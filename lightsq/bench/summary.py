@@ -1,7 +1,8 @@
 """``summary.md``: the paper's Table 1 layout for the benchmark's pipelines.
 
-One line per pipeline: mean CD, EMD, Voxel-IoU, OR and N̄ over the meshes it finished,
-and the median seconds per mesh. The best value of each column is bold (ties: every
+One line per pipeline: mean CD, EMD, Voxel-IoU, OR, the two on the check grid
+(``stage.evaluate.check_resolution``; "–" without it) and N̄ over the meshes it
+finished, and the median seconds per mesh. The best value of each column is bold (ties: every
 cell that shows the best value), except N̄, which the paper does not rank ("a small N̄
 simply indicates underfitting"); seconds are ranked, lower is better. Numbers are shown as
 Table 1 shows them: CD and EMD with 4 decimals, IoU and OR with 3, N̄ with 1.
@@ -20,6 +21,8 @@ COLUMNS = (
     ("EMD ↓", "emd", "mean", "{:.4f}", "min"),
     ("Voxel-IoU ↑", "iou", "mean", "{:.3f}", "max"),
     ("OR ↓", "overlap_rate", "mean", "{:.3f}", "min"),
+    ("IoU check ↑", "check.iou", "mean", "{:.3f}", "max"),
+    ("OR check ↓", "check.overlap_rate", "mean", "{:.3f}", "min"),
     ("N̄", "N", "mean", "{:.1f}", None),
     ("median s ↓", "seconds", "median", "{:.1f}", "min"),
 )

@@ -12,6 +12,13 @@ primitives live in. A voxel is covered by primitive ``θ`` when its centre is in
 * **Overlap rate**: ``OR = Σ_x Σ_θ M_θ(x) / Σ_x [∪_θ M_θ(x)]``; 1 means no voxel is
   covered twice, 2 means every covered voxel is covered by two primitives on average.
 
+**Check grid** (:func:`check_grid_scores`): the same two figures on a grid of another
+resolution, the input's interior found there afresh from the mesh. Fitting and scoring on
+the same voxel centres rewards a primitive whose surface sits anywhere between an inside
+and an outside centre; centres of a grid whose resolution shares no centre with the fit
+grid's (96 against 100 share none) fall in that slack at every phase, as a checker with a
+grid of its own does.
+
 Each primitive is tested only on the voxels of its own bounding box: a superquadric lies
 inside its local box ``[-a, a]^3`` (each term of ``f`` is at most ``f``), whose world
 box has half-extents ``|R| a``.
@@ -26,6 +33,55 @@ import numpy as np
 from lightsq.geometry import occupancy
 from lightsq.geometry.grid import Grid
 from lightsq.primitives import Primitive
+
+
+def check_interior(sdf: np.ndarray, grid: Grid, vertices: np.ndarray, faces: np.ndarray,
+                   check: Grid, sign: str = "auto") -> np.ndarray:
+    """The input's interior at the centres of another grid, ``check.shape`` bool.
+
+    A distance field is 1-Lipschitz: a check centre closer to its nearest fit centre than
+    that centre's ``|sdf|`` lies on the same side. Only the others, a shell about two
+    voxels thick around the surface, are asked of the mesh
+    (:class:`~lightsq.geometry.meshsdf.MeshSDF`, the voxelize stage's inside test).
+
+    Parameters
+    ----------
+    sdf : (r, r, r) float
+        The fit grid's signed distances (negative inside).
+    grid : Grid
+        The fit grid.
+    vertices, faces : the input mesh in the normalized frame
+    check : Grid
+    sign : {"auto", "winding", "rays"}
+    """
+    from lightsq.geometry.meshsdf import MeshSDF  # deferred: Open3D
+
+    points = check.centers()
+    near = np.clip(np.floor((points + 1.0) / grid.voxel).astype(np.int64), 0, grid.resolution - 1)
+    d = np.asarray(sdf)[near[:, 0], near[:, 1], near[:, 2]]
+    inside = d < 0
+    unsure = np.abs(d) <= np.linalg.norm(points - grid.point_of(near), axis=1)
+    if unsure.any():
+        _, inside[unsure] = MeshSDF(vertices, faces, sign).query(points[unsure])
+    return inside.reshape(check.shape)
+
+
+def check_grid_scores(sdf: np.ndarray, grid: Grid, vertices: np.ndarray, faces: np.ndarray,
+                      primitives: Iterable[Primitive], resolution: int,
+                      sign: str = "auto") -> dict:
+    """Voxel IoU and overlap rate on a grid of ``resolution`` voxels per axis, the
+    interior there from :func:`check_interior`.
+
+    Returns
+    -------
+    dict
+        ``resolution``, ``iou`` and ``overlap_rate``.
+    """
+    check = Grid(int(resolution))
+    inside = check_interior(sdf, grid, vertices, faces, check, sign)
+    counts = coverage_counts(primitives, check)
+    return {"resolution": check.resolution, "iou": mask_iou(inside, counts > 0),
+            "overlap_rate": overlap_rate(counts)}
 
 
 def coverage_counts(primitives: Iterable[Primitive], grid: Grid) -> np.ndarray:

@@ -18,7 +18,7 @@ from ..geometry.fill import REASONS
 from ..metrics import reference_samples, score
 from ..metrics.missed import missed_volume
 from ..metrics.surface import transport_solver
-from ..metrics.volume import coverage_counts
+from ..metrics.volume import check_grid_scores, coverage_counts
 from ..pipeline import Stage
 from . import keys
 
@@ -44,17 +44,26 @@ class Evaluate(Stage):
 
     ``metrics["missed"]`` splits the interior the primitives miss into ``budget`` (covered
     before the budget node) and ``not_covered``, and by local thickness.
+
+    With ``check_resolution`` set, ``metrics["check"]`` holds the IoU and overlap rate on
+    a grid of that resolution, the interior found there from the mesh with ``check_sign``
+    (:func:`~lightsq.metrics.volume.check_grid_scores`): a fit that only suits the fit
+    grid's voxel centres scores lower there.
     """
 
-    inputs = (keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES,
+    inputs = (keys.MESH, keys.REFERENCE, keys.SDF, keys.GRID, keys.FRAME, keys.PRIMITIVES,
               keys.UNBUDGETED_PRIMITIVES)
     outputs = (keys.METRICS,)
-    version = 4  # 4: the missed-volume breakdown
+    version = 5  # 4: the missed-volume breakdown; 5: the check grid
+
+    check_resolution: int | None = None
+    check_sign: str = "auto"
 
     def __post_init__(self):
         transport_solver()  # its import happens now, as the pipeline is built
 
-    def _score(self, reference, sdf, grid, frame, primitives, unbudgeted, causes=(), **fill):
+    def _score(self, mesh, reference, sdf, grid, frame, primitives, unbudgeted, causes=(),
+               **fill):
         """The metrics, with ``causes`` after ``budget`` and ``fill`` (the fill's reasons
         and clearance) handed to :func:`~lightsq.metrics.missed.missed_volume`."""
         sdf = np.asarray(sdf)
@@ -63,10 +72,14 @@ class Evaluate(Stage):
         budget = ("budget", coverage_counts(unbudgeted, grid) > 0)
         out["missed"] = missed_volume(interior, coverage_counts(primitives, grid), sdf,
                                       grid.voxel, causes=[budget, *causes], **fill)
+        if self.check_resolution is not None:
+            out["check"] = check_grid_scores(sdf, grid, frame.to_normalized(mesh.vertices),
+                                             mesh.faces, primitives, self.check_resolution,
+                                             self.check_sign)
         return out
 
-    def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives):
-        return {keys.METRICS.name: self._score(reference, sdf, grid, frame, primitives,
+    def __call__(self, mesh, reference, sdf, grid, frame, primitives, unbudgeted_primitives):
+        return {keys.METRICS.name: self._score(mesh, reference, sdf, grid, frame, primitives,
                                        unbudgeted_primitives)}
 
 
@@ -78,14 +91,14 @@ class FillEvaluate(Evaluate):
     rejection reasons from its history."""
 
     inputs = Evaluate.inputs + (keys.FILLED_PRIMITIVES, keys.FILL_HISTORY)
-    version = 1
+    version = 2  # 2: the check grid
 
     clearance: float = 2.0
 
-    def __call__(self, reference, sdf, grid, frame, primitives, unbudgeted_primitives,
+    def __call__(self, mesh, reference, sdf, grid, frame, primitives, unbudgeted_primitives,
                  filled_primitives, fill_history):
         pruned = ("pruned", coverage_counts(filled_primitives, grid) > 0)
-        return {keys.METRICS.name: self._score(reference, sdf, grid, frame, primitives,
+        return {keys.METRICS.name: self._score(mesh, reference, sdf, grid, frame, primitives,
                                        unbudgeted_primitives, causes=[pruned],
                                        unfilled=np.asarray(fill_history.unfilled),
                                        reasons=REASONS, clearance=self.clearance)}

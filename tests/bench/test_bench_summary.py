@@ -26,11 +26,11 @@ def _cells(lines, p):
 
 def test_best_values_are_bold_ties_included_and_n_is_not_ranked():
     lines = table(ROWS, ["a", "b", "c"])
-    assert lines[0] == "| Pipeline | CD ↓ | EMD ↓ | Voxel-IoU ↑ | OR ↓ | N̄ | median s ↓ | meshes |"
+    assert lines[0] == "| Pipeline | CD ↓ | EMD ↓ | Voxel-IoU ↑ | OR ↓ | IoU check ↑ | OR check ↓ | N̄ | median s ↓ | meshes |"
     # Means over each pipeline's finished meshes (c's failed m1 is left out).
-    assert _cells(lines, "a") == ["0.0500", "**0.0600**", "0.850", "**1.020**", "15.0", "**6.0**", "2/2"]
-    assert _cells(lines, "b") == ["**0.0300**", "**0.0600**", "**0.940**", "1.600", "65.0", "10.0", "2/2"]
-    assert _cells(lines, "c") == ["**0.0300**", "0.0610", "0.700", "**1.020**", "5.0", "**6.0**", "1/2"]
+    assert _cells(lines, "a") == ["0.0500", "**0.0600**", "0.850", "**1.020**", "–", "–", "15.0", "**6.0**", "2/2"]
+    assert _cells(lines, "b") == ["**0.0300**", "**0.0600**", "**0.940**", "1.600", "–", "–", "65.0", "10.0", "2/2"]
+    assert _cells(lines, "c") == ["**0.0300**", "0.0610", "0.700", "**1.020**", "–", "–", "5.0", "**6.0**", "1/2"]
 
 
 def test_a_single_pipeline_is_not_bolded():
@@ -65,3 +65,12 @@ def test_budget_runs_make_one_curve_per_pipeline(tmp_path):
     names = {p.name for p in write_plots(tmp_path, rows, labels)}
     assert "budget_iou.png" in names and (tmp_path / "budget_iou.png").stat().st_size > 0
     assert "budget_iou.png" not in {p.name for p in write_plots(tmp_path / "none", rows[4:], ["lightsq", "mps"])}
+
+
+def test_the_check_grid_columns_show_their_means_best_bold():
+    rows = [dict(r, **{"check.iou": r["iou"] - 0.01 * i, "check.overlap_rate": r["overlap_rate"]})
+            for i, r in enumerate(ROWS) if r["status"] == "ok"]
+    lines = table(rows, ["a", "b"])
+    # a: IoU 0.90, 0.79 on the check grid -> 0.845; b: 0.93, 0.90 -> 0.915.
+    assert _cells(lines, "a")[4:6] == ["0.845", "**1.020**"]
+    assert _cells(lines, "b")[4:6] == ["**0.915**", "1.600"]

@@ -92,6 +92,9 @@ def test_numbers_match_each_runs_metrics_json(sweep):
         metrics = sweep["first_metrics"][row["run_dir"]]
         for key in MAIN_METRICS:
             assert row[key] == metrics[key], (row["mesh"], row["pipeline"], key)
+        # The benchmark scores every job on the check grid too.
+        assert metrics["check"]["resolution"] == 96 and 0 < metrics["check"]["iou"] <= 1
+        assert row["check.iou"] == metrics["check"]["iou"]
         for stage, sec in metrics["seconds"].items():
             assert row[f"seconds.{stage}"] == sec
         assert row["seconds"] == metrics["wall_seconds"]
@@ -131,10 +134,13 @@ def _table(summary: str, pipelines):
 
 def test_summary_is_table_1_with_the_best_values_bold(sweep):
     rows, summary = sweep["first_rows"], sweep["first_summary"]
-    assert "| Pipeline | CD ↓ | EMD ↓ | Voxel-IoU ↑ | OR ↓ | N̄ | median s ↓ | meshes |" in summary
+    assert ("| Pipeline | CD ↓ | EMD ↓ | Voxel-IoU ↑ | OR ↓ | IoU check ↑ | OR check ↓ | N̄ | "
+            "median s ↓ | meshes |") in summary
     table = _table(summary, PIPELINES)
     spec = [("cd", "{:.4f}", min, statistics.fmean), ("emd", "{:.4f}", min, statistics.fmean),
             ("iou", "{:.3f}", max, statistics.fmean), ("overlap_rate", "{:.3f}", min, statistics.fmean),
+            ("check.iou", "{:.3f}", max, statistics.fmean),
+            ("check.overlap_rate", "{:.3f}", min, statistics.fmean),
             ("N", "{:.1f}", None, statistics.fmean), ("seconds", "{:.1f}", min, statistics.median)]
     for j, (key, fmt, best_of, agg) in enumerate(spec):
         shown = {p: fmt.format(agg([r[key] for r in _ok(rows) if r["pipeline"] == p])) for p in PIPELINES}

@@ -9,6 +9,8 @@ from scipy.spatial.transform import Rotation
 from lightsq.geometry import superquadric
 from lightsq.geometry.grid import Grid
 from lightsq.metrics import coverage_counts, overlap_rate, voxel_iou
+from lightsq.geometry.meshsdf import signed_distance
+from lightsq.metrics.volume import check_grid_scores, check_interior
 
 from lightsq.primitives import Primitive
 
@@ -60,3 +62,62 @@ def test_overlap_rate():
     half = overlap_rate(coverage_counts([a, _sphere(0.4, (-0.3, 0.0, 0.0), 1)], grid))
     assert 1.0 < half < 2.0
     assert overlap_rate(np.zeros(grid.shape, int)) == 1.0
+
+
+def _sphere_mesh(r):
+    import open3d as o3d
+
+    m = o3d.geometry.TriangleMesh.create_sphere(radius=r, resolution=80)
+    return np.asarray(m.vertices), np.asarray(m.triangles)
+
+
+def _check(v, f, primitives, fit=Grid(100), sign="auto"):
+    sdf, _ = signed_distance(v, f, fit, sign=sign)
+    return check_grid_scores(sdf, fit, v, f, primitives, 96, sign)
+
+
+@pytest.mark.parametrize("sign", ["winding", "rays"])
+def test_check_grid_measures_the_volumes_not_the_fit_grids_centres(sign):
+    v, f = _sphere_mesh(0.5)
+    # Volume IoU of concentric balls is (r_small / r_big)^3.
+    for r in (0.45, 0.508, 0.55):
+        got = _check(v, f, [_sphere(r)], sign=sign)
+        assert got["resolution"] == 96 and got["overlap_rate"] == 1.0
+        assert got["iou"] == pytest.approx((min(r, 0.5) / max(r, 0.5)) ** 3, abs=0.01), r
+    # Two coincident primitives cover every covered centre twice; a far one adds nothing.
+    got = _check(v, f, [_sphere(0.5), _sphere(0.5, id=1), _sphere(0.1, (0.9, 0.9, 0.9), 2)],
+                 sign=sign)
+    assert got["overlap_rate"] == pytest.approx(2.0, abs=0.01)
+    assert got["iou"] == pytest.approx(1.0, abs=0.01)
+
+
+def test_check_interior_asks_the_mesh_only_near_the_surface():
+    # What the fit grid's distances settle agrees with asking the mesh at every centre.
+    from lightsq.geometry.meshsdf import MeshSDF
+
+    v, f = _sphere_mesh(0.5)
+    fit, check = Grid(40), Grid(37)
+    sdf, _ = signed_distance(v, f, fit)
+    got = check_interior(sdf, fit, v, f, check)
+    _, everywhere = MeshSDF(v, f).query(check.centers())
+    assert np.array_equal(got.ravel(), everywhere)
+    assert got.sum() == pytest.approx(np.pi / 6 / 8 * got.size, rel=0.02)  # the ball's share
+
+
+def test_check_grid_sees_slack_that_the_fit_grid_cannot():
+    # A slab whose faces lie midway between two layers of fit-grid centres (x = +-0.3):
+    # its box primitive grown by 0.45 of a fit voxel across the slab covers no more fit
+    # centres there (and more at its rounded edges), so it scores no lower on the fit grid;
+    # the check grid's centres at x = +-0.302 fall in that slack.
+    import open3d as o3d
+
+    m = o3d.geometry.TriangleMesh.create_box(0.6, 1.2, 1.2).translate((-0.3, -0.6, -0.6))
+    v, f = np.asarray(m.vertices), np.asarray(m.triangles)
+    fit = Grid(100)
+    c = fit.centers()
+    inside = ((np.abs(c[:, 0]) < 0.3) & (np.abs(c[:, 1:]) < 0.6).all(axis=1)).reshape(fit.shape)
+    slab = [Primitive.make(0, (0.1, 0.1), (0.3, 0.6, 0.6), np.eye(3), (0, 0, 0))]
+    grown = [Primitive.make(0, (0.1, 0.1), (0.3 + 0.45 * fit.voxel, 0.6, 0.6), np.eye(3), (0, 0, 0))]
+    assert voxel_iou(inside, grown, fit) >= voxel_iou(inside, slab, fit) > 0.99
+    assert _check(v, f, slab)["iou"] > 0.985
+    assert _check(v, f, grown)["iou"] < 0.94

@@ -34,6 +34,8 @@ def test_every_bad_resolution_is_refused(tmp_path, box, value, monkeypatch, caps
     ("stage.block.settle_ties=3", ["stage.block.settle_ties", "true or false"]),
     ("seed=-1", ["seed", "at least 0"]),
     (f"stage.voxelize.resolution={MAX_RESOLUTION + 1}", ["between 8 and 256", "memory"]),
+    ("stage.evaluate.check_resolution=4", ["stage.evaluate.check_resolution", "between 8 and 256"]),
+    ("stage.evaluate.check_resolution=96.5", ["stage.evaluate.check_resolution", "integer"]),
 ])
 def test_every_numeric_setting_is_typed_and_ranged(override, words):
     with pytest.raises(ConfigError) as err:

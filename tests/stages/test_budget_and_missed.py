@@ -31,3 +31,20 @@ def test_budget_caps_n_and_evaluate_says_where_the_volume_went(pipeline):
 def test_max_primitives_must_be_at_least_one():
     with pytest.raises(ConfigError, match="max_primitives: must be at least 1"):
         check(load_config("carve", ["max_primitives=0"]))
+
+
+@pytest.mark.parametrize("pipeline", ["carve", "mps"])
+def test_evaluate_scores_the_check_grid_only_when_asked(pipeline):
+    from lightsq.metrics.volume import check_grid_scores
+
+    plain = app.run_job(load_config(pipeline, LOW), None).metrics
+    result, mesh, *_ = app.execute(load_config(pipeline, LOW + ["stage.evaluate.check_resolution=45"]))
+    a = result.artifacts
+    metrics = a["metrics"]
+    assert "check" not in plain
+    assert metrics["iou"] == plain["iou"] and metrics["N"] == plain["N"]
+    # The input mesh taken to the primitives' frame, its interior found on a 45^3 grid.
+    assert metrics["check"] == check_grid_scores(
+        a["sdf"], a["grid"], a["frame"].to_normalized(mesh.vertices), mesh.faces,
+        a["primitives"], 45)
+    assert 0.5 < metrics["check"]["iou"] != plain["iou"]
