@@ -15,5 +15,5 @@ max_fits: 4    # new merge fits per step (the likeliest cheap merges first)
 # when the budget removed any: steps (0: none), the overlap penalty's weight and the
 # final truncation, as the joint refinement node (conf/stage/refine_joint/lm.yaml).
 refine_iterations: 24
-overlap_weight: 1.875
-refine_tau_end: 0.25
+overlap_weight: 10.0
+refine_tau_end: 1.0
