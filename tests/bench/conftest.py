@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 LIGHTSQ_BENCH = Path(sys.executable).with_name("lightsq-bench")
-#: Small grids keep every job to a few seconds.
-FAST = ["stage.voxelize.resolution=32"]
+#: Small grids keep every job to a few seconds (the check grid's 30 shares no centre with 32).
+FAST = ["stage.voxelize.resolution=32", "stage.evaluate.check_resolution=30"]
 
 
 def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray) -> Path:

@@ -8,6 +8,7 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from lightsq import configs
+from lightsq.api import load_config
 from lightsq.bench import resolvers
 from lightsq.bench.callbacks import BenchError, sweep_jobs
 
@@ -37,6 +38,15 @@ def test_the_sweep_is_pipelines_by_meshes_largest_first(data):
                                ("mps", "big.ply"), ("mps", "small.ply")]
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
     assert "stage" in cfg and "cache" in cfg  # the whole lightsq config is there
+
+
+@pytest.mark.parametrize("pipeline", ["lightsq", "mps"])
+def test_every_job_is_scored_on_the_check_grid(data, pipeline):
+    # 96 shares no voxel centre with the default 100; a plain run leaves the check out.
+    cfg = _compose([f"data={data}", f"pipeline={pipeline}"])
+    assert cfg.stage.evaluate.check_resolution == 96
+    assert cfg.stage.evaluate.check_sign == cfg.stage.voxelize.sign
+    assert load_config(pipeline).stage.evaluate.check_resolution is None
 
 
 def test_pipelines_are_checked_against_the_configs(data):

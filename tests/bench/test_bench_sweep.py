@@ -92,8 +92,8 @@ def test_numbers_match_each_runs_metrics_json(sweep):
         metrics = sweep["first_metrics"][row["run_dir"]]
         for key in MAIN_METRICS:
             assert row[key] == metrics[key], (row["mesh"], row["pipeline"], key)
-        # The benchmark scores every job on the check grid too.
-        assert metrics["check"]["resolution"] == 96 and 0 < metrics["check"]["iou"] <= 1
+        # The benchmark scores every job on the check grid too (FAST's 30^3 here).
+        assert metrics["check"]["resolution"] == 30 and 0 < metrics["check"]["iou"] <= 1
         assert row["check.iou"] == metrics["check"]["iou"]
         for stage, sec in metrics["seconds"].items():
             assert row[f"seconds.{stage}"] == sec
