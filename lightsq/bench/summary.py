@@ -2,8 +2,8 @@
 
 One line per pipeline: mean CD, EMD, Voxel-IoU, OR, the two on the check grid
 (``stage.evaluate.check_resolution``; "–" without it) and N̄ over the meshes it
-finished, and the median seconds per mesh. The best value of each column is bold (ties: every
-cell that shows the best value), except N̄, which the paper does not rank ("a small N̄
+finished, and the median seconds per mesh. The best value of each column is bold (ties:
+every cell that shows the best value), except N̄, which the paper does not rank ("a small N̄
 simply indicates underfitting"); seconds are ranked, lower is better. Numbers are shown as
 Table 1 shows them: CD and EMD with 4 decimals, IoU and OR with 3, N̄ with 1.
 """

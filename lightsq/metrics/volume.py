@@ -13,7 +13,8 @@ primitives live in. A voxel is covered by primitive ``θ`` when its centre is in
   covered twice, 2 means every covered voxel is covered by two primitives on average.
 
 **Check grid** (:func:`check_grid_scores`): the same two figures on a grid of another
-resolution, the input's interior found there afresh from the mesh. Fitting and scoring on
+resolution, the input's interior there from the fit grid's distances and, near the
+surface, from the mesh (:func:`check_interior`). Fitting and scoring on
 the same voxel centres rewards a primitive whose surface sits anywhere between an inside
 and an outside centre; centres of a grid whose resolution shares no centre with the fit
 grid's (96 against 100 share none) fall in that slack at every phase, as a checker with a

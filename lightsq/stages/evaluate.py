@@ -46,7 +46,8 @@ class Evaluate(Stage):
     before the budget node) and ``not_covered``, and by local thickness.
 
     With ``check_resolution`` set, ``metrics["check"]`` holds the IoU and overlap rate on
-    a grid of that resolution, the interior found there from the mesh with ``check_sign``
+    a grid of that resolution, the interior there from the fit grid's distances and,
+    near the surface, from the mesh's inside test ``check_sign``
     (:func:`~lightsq.metrics.volume.check_grid_scores`): a fit that only suits the fit
     grid's voxel centres scores lower there.
     """
