@@ -46,6 +46,12 @@ class Grid:
         hi = np.clip(hi, 0, self.resolution)
         return tuple(int(v) for v in lo), tuple(int(v) for v in hi)
 
+    def nearest(self, points) -> np.ndarray:
+        """Index of the voxel centre nearest each point, ``(n, 3)`` int64 (clipped to the
+        grid): the voxel that holds the point."""
+        index = np.floor((np.asarray(points, dtype=np.float64) + 1.0) / self.voxel)
+        return np.clip(index.astype(np.int64), 0, self.resolution - 1)
+
     def point_of(self, index) -> np.ndarray:
         """Centre of voxel ``index`` (``(3,)`` or ``(n, 3)`` integer indices)."""
         return -1.0 + self.voxel * (np.asarray(index, dtype=np.float64) + 0.5)

@@ -58,7 +58,7 @@ def check_interior(sdf: np.ndarray, grid: Grid, vertices: np.ndarray, faces: np.
     from lightsq.geometry.meshsdf import MeshSDF  # deferred: Open3D
 
     points = check.centers()
-    near = np.clip(np.floor((points + 1.0) / grid.voxel).astype(np.int64), 0, grid.resolution - 1)
+    near = grid.nearest(points)
     d = np.asarray(sdf)[near[:, 0], near[:, 1], near[:, 2]]
     inside = d < 0
     unsure = np.abs(d) <= np.linalg.norm(points - grid.point_of(near), axis=1)

@@ -37,8 +37,9 @@ class GreedyBudget(Stage):
     (:func:`~lightsq.geometry.joint.refine_joint`, ``refine_iterations`` steps, 0: none;
     ``overlap_weight`` its lambda, ``refine_tau_end`` its final truncation), every one of
     them moving, structural ones included: the few that are left stand for the whole
-    shape, and each merge or drop leaves room its neighbours can take. The refined set is kept only if its voxel IoU is not lower
-    (the refinement minimizes its own truncated-SDF and overlap cost, not the IoU).
+    shape, and each merge or drop leaves room its neighbours can take. The refined set is
+    kept only if its voxel IoU is not lower (the refinement minimizes its own truncated-SDF
+    and overlap cost, not the IoU).
     """
 
     inputs = (keys.UNBUDGETED_PRIMITIVES, keys.SDF, keys.GRID)

@@ -8,8 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from lightsq.geometry import superquadric
 from lightsq.geometry.grid import Grid
+from lightsq.geometry.meshsdf import MeshSDF, signed_distance
 from lightsq.metrics import coverage_counts, overlap_rate, voxel_iou
-from lightsq.geometry.meshsdf import signed_distance
 from lightsq.metrics.volume import check_grid_scores, check_interior
 
 from lightsq.primitives import Primitive
@@ -93,8 +93,6 @@ def test_check_grid_measures_the_volumes_not_the_fit_grids_centres(sign):
 
 def test_check_interior_asks_the_mesh_only_near_the_surface():
     # What the fit grid's distances settle agrees with asking the mesh at every centre.
-    from lightsq.geometry.meshsdf import MeshSDF
-
     v, f = _sphere_mesh(0.5)
     fit, check = Grid(40), Grid(37)
     sdf, _ = signed_distance(v, f, fit)
