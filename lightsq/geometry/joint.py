@@ -10,9 +10,12 @@ primitive) and the residuals over the voxels near the surface or inside it are
 * **fit**: ``clip(phi_U, -tau, tau) - clip(sdf, -tau, tau)``, the TSDF matching of §3.1
   for the union (unweighted: an uncovered interior voxel and a covered exterior one cost
   the same, as they do in the voxel IoU);
-* **overlap**: ``sqrt(lambda) * phi_(2)(x)`` where the second-smallest radial distance
-  ``phi_(2)`` is negative, i.e. ``x`` is inside two primitives: it pushes the shallower
-  one out;
+* **overlap**: ``sqrt(lambda) * (phi_(2)(x) - offset)`` where the second-smallest radial
+  distance ``phi_(2)`` is negative, i.e. ``x`` is inside two primitives: it pushes the
+  shallower one out. With ``offset`` 0 it is the plain quadratic, whose price and pull
+  vanish as the overlap gets shallow, so a thin lens of overlap is almost free; a
+  positive offset charges each doubly covered voxel at least ``lambda * offset^2``, a
+  count of them as the overlap rate counts them;
 * **structure** (given the convex split's parts and each structural primitive's part):
   ``sqrt(lambda) * phi_(1)(x)`` where a block or regrow primitive would newly cover a
   voxel of another part, so the refinement fills gaps without moving a part's
@@ -55,6 +58,8 @@ class JointConfig:
     structural_max_move: float = 0.0
     min_scale: float = 0.5        # in voxels
     max_scale: float = 2.0        # in units of the normalized cube's half-size
+    #: voxels: the overlap residual's offset (module docstring); 0 is the plain quadratic.
+    overlap_offset: float = 0.0
 
 
 @njit(cache=True)
@@ -194,9 +199,9 @@ class _Foreign:
         return (d1 < 0.0) & (a1 >= 0) & (home >= 0) & self._foreign(home, a1)
 
 
-def _cost(d1, a1, d2, target, tau, lam, foreign=None):
+def _cost(d1, a1, d2, target, tau, lam, offset, foreign=None):
     fit = np.clip(np.minimum(d1, 1e9), -tau, tau) - target
-    over = np.where(d2 < 0.0, d2, 0.0)
+    over = np.where(d2 < 0.0, d2 - offset, 0.0)
     cost = float(np.sum(fit * fit) + lam * np.sum(over * over))
     if foreign is not None:
         cross = np.where(foreign.trespass(d1, a1), d1, 0.0)
@@ -257,23 +262,24 @@ def refine_joint(states: list[SQState], sdf: np.ndarray, grid: Grid, cfg: JointC
     frozen = [move <= 0.0 for move in moves]
     n = cfg.iterations
     lam = float(cfg.overlap_weight)
+    offset = V * cfg.overlap_offset
     mu = 1e-2
     for it in range(n):
         frac = min(1.0, it / max(1.0, (2.0 / 3.0) * (n - 1)))
         tau = V * cfg.tau_start * (cfg.tau_end / cfg.tau_start) ** frac
         target = np.clip(values, -tau, tau)
         d1, a1, d2, a2 = near
-        cost0 = _cost(d1, a1, d2, target, tau, lam, foreign)
+        cost0 = _cost(d1, a1, d2, target, tau, lam, offset, foreign)
         own, second = _groups(a1, len(states)), _groups(a2, len(states))
         steps = [None if frozen[k] else
                  _step_system(states[k], points, d1, d2, own[k], second[k], target, tau, lam,
-                              None if foreign is None else foreign.of(k))
+                              offset, None if foreign is None else foreign.of(k))
                  for k in range(len(states))]
         for _ in range(4):
             trial = [s if sys is None else _moved(s, _solve(sys, mu), lo_log, bound)
                      for s, sys, bound in zip(states, steps, bounds)]
             t1, b1, t2, b2 = _Union(trial, cfg.band * tau + V).nearest(voxels, tau)
-            if _cost(t1, b1, t2, target, tau, lam, foreign) < cost0:
+            if _cost(t1, b1, t2, target, tau, lam, offset, foreign) < cost0:
                 states, mu, near = trial, max(mu / 3.0, 1e-6), (t1, b1, t2, b2)
                 break
             mu *= 4.0
@@ -297,21 +303,24 @@ def _groups(owner: np.ndarray, m: int) -> list[np.ndarray]:
     return np.split(order, ends[:-1])[1:]
 
 
-def _step_system(state, points, d1, d2, own, second, target, tau, lam, mine=None):
+def _step_system(state, points, d1, d2, own, second, target, tau, lam, offset, mine=None):
     """Gauss-Newton system ``(H, g)`` of one primitive's residuals, or None.
 
     ``own``: the points it is nearest at, ``second``: those it is second nearest at (both
-    ascending); ``mine``: where it must not newly cover (:meth:`_Foreign.of`), or None.
+    ascending); ``mine``: where it must not newly cover (:meth:`_Foreign.of`), or None;
+    ``offset``: the overlap residual's, in the grid's units.
     """
     fit = own[np.abs(d1[own]) < tau]
     over = second[d2[second] < 0.0]
     phi2 = d2[over]
+    res2 = phi2 - offset
     if mine is not None:
         cross = own[(d1[own] < 0.0) & mine[own]]
         if len(cross):
             over, phi2 = np.concatenate([over, cross]), np.concatenate([phi2, d1[cross]])
+            res2 = np.concatenate([res2, d1[cross]])
             order = np.argsort(over, kind="stable")
-            over, phi2 = over[order], phi2[order]
+            over, phi2, res2 = over[order], phi2[order], res2[order]
     if len(fit) + len(over) < 11:
         return None
     args = state.kernel_args()
@@ -319,7 +328,7 @@ def _step_system(state, points, d1, d2, own, second, target, tau, lam, mine=None
     H, g, _ = sqkernels.normal_equations(points[fit], *args, d1[fit], res,
                                          np.ones(len(res)), tau)
     if len(over):
-        H2, g2, _ = sqkernels.normal_equations(points[over], *args, phi2, phi2,
+        H2, g2, _ = sqkernels.normal_equations(points[over], *args, phi2, res2,
                                                np.full(len(phi2), lam), np.inf)
         H, g = H + H2, g + g2
     return H, g

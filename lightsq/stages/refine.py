@@ -32,10 +32,16 @@ class JointRefine(Stage):
     band: float = 2.0
     max_move: float = 4.0
     structural_max_move: float = 0.0
+    overlap_offset: float = 0.0
+
+    def config(self) -> JointConfig:
+        """The refinement's settings."""
+        return JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
+                           self.band, self.max_move, self.structural_max_move,
+                           overlap_offset=self.overlap_offset)
 
     def __call__(self, primitives, sdf, grid, merged_parts):
-        cfg = JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
-                          self.band, self.max_move, self.structural_max_move)
+        cfg = self.config()
         states = [SQState(p.eps.copy(), np.log(p.a), p.R.copy(), p.t.copy()) for p in primitives]
         with threadpool_limits(1):
             refined = refine_joint(states, np.asarray(sdf), grid, cfg, np.asarray(merged_parts),

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from lightsq.geometry.fit import SQState
@@ -20,9 +21,7 @@ BOXES = [shapes.part((0.2, 0.2), (0.3, 0.3, 0.3), (-0.3, 0.0, 0.0)),
 def _pipeline_default() -> JointConfig:
     """The refinement as the pipeline runs it (conf/stage/refine_joint/lm.yaml)."""
     conf = OmegaConf.load(Path(__file__).parents[2] / "conf/stage/refine_joint/lm.yaml")
-    return JointConfig(iterations=conf.iterations, overlap_weight=conf.overlap_weight,
-                       tau_start=conf.tau_start, tau_end=conf.tau_end, band=conf.band,
-                       max_move=conf.max_move)
+    return instantiate(conf).config()
 
 
 #: The paper-scale truncation (10 steps, lambda 10, tau 2 -> 1 voxels) and the pipeline's.
@@ -70,6 +69,22 @@ def test_two_overlapping_boxes_part(cfg):
     out = refine_joint(start, sdf, GRID, cfg)
     iou1, overlap1 = _measures(out, sdf)
     assert overlap0 > 1.1 and overlap1 < 1.03 and iou1 > 0.95
+
+
+@pytest.mark.parametrize("lam", [2.5, 10.0])
+def test_an_overlap_offset_leaves_less_overlap(lam):
+    # A ball of radius 0.6 split between two ellipsoids: no two superquadrics make a ball,
+    # so the matching pulls them into each other, shallowly, where the plain quadratic
+    # penalty fades out.
+    sdf = (np.linalg.norm(GRID.centers(), axis=1) - 0.6).reshape(GRID.shape)
+    start = [SQState(np.ones(2), np.log([0.35, 0.6, 0.6]), np.eye(3), np.array([tx, 0.0, 0.0]))
+             for tx in (-0.28, 0.28)]
+    runs = [refine_joint(start, sdf, GRID, JointConfig(iterations=24, overlap_weight=lam,
+                                                       overlap_offset=offset))
+            for offset in (0.0, 0.5)]
+    (iou0, overlap0), (iou1, overlap1) = (_measures(out, sdf) for out in runs)
+    assert overlap1 - 1.0 < 0.8 * (overlap0 - 1.0)
+    assert iou1 > iou0 - 0.02
 
 
 def test_no_iterations_or_no_primitives_pass_through():

@@ -4,8 +4,11 @@
 _target_: lightsq.stages.refine.JointRefine
 iterations: 24       # Gauss-Newton steps of all primitives at once (0: pass through; 8:
                      # IoU -0.002 on the 53, docs/benchmarks.md)
-overlap_weight: 10.0 # lambda: weight of the overlap residual against the TSDF matching
-                     # (docs/benchmarks.md, The check grid)
+overlap_weight: 4.0  # lambda: weight of the overlap residual against the TSDF matching
+overlap_offset: 0.5  # voxels: each doubly covered voxel costs at least lambda * offset^2
+                     # (0: the plain quadratic, nearly free where the overlap is shallow;
+                     # on the 53, lambda 10 with 0 scored OR 1.028, this 1.0195 at IoU
+                     # -0.0015, docs/benchmarks.md, The overlap residual's offset)
 tau_start: 2.0       # truncation, voxels, annealed down to ...
 tau_end: 1.0         # ... this, the single fit's: the matching keeps the distances near
                      # the surface (0.25 with lambda 1.875 scored IoU +0.005 on the fit
