@@ -4,13 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from lightsq.geometry.fit import SQState
 from lightsq.geometry.grid import Grid
 from lightsq.geometry.joint import JointConfig, refine_joint
 from lightsq.geometry import occupancy
+from lightsq.stages.refine import JointRefine
 from lightsq import shapes
 
 GRID = Grid(40)
@@ -21,7 +21,7 @@ BOXES = [shapes.part((0.2, 0.2), (0.3, 0.3, 0.3), (-0.3, 0.0, 0.0)),
 def _pipeline_default() -> JointConfig:
     """The refinement as the pipeline runs it (conf/stage/refine_joint/lm.yaml)."""
     conf = OmegaConf.load(Path(__file__).parents[2] / "conf/stage/refine_joint/lm.yaml")
-    return instantiate(conf).config()
+    return JointRefine(**{k: v for k, v in conf.items() if k != "_target_"}).config()
 
 
 #: The paper-scale truncation (10 steps, lambda 10, tau 2 -> 1 voxels) and the pipeline's.
@@ -73,9 +73,9 @@ def test_two_overlapping_boxes_part(cfg):
 
 @pytest.mark.parametrize("lam", [2.5, 10.0])
 def test_an_overlap_offset_leaves_less_overlap(lam):
-    # A ball of radius 0.6 split between two ellipsoids: no two superquadrics make a ball,
-    # so the matching pulls them into each other, shallowly, where the plain quadratic
-    # penalty fades out.
+    # A ball of radius 0.6 split between two overlapping ellipsoids: no two superquadrics
+    # make a ball, so the matching keeps them overlapping, shallowly, where the plain
+    # quadratic penalty fades out.
     sdf = (np.linalg.norm(GRID.centers(), axis=1) - 0.6).reshape(GRID.shape)
     start = [SQState(np.ones(2), np.log([0.35, 0.6, 0.6]), np.eye(3), np.array([tx, 0.0, 0.0]))
              for tx in (-0.28, 0.28)]

@@ -15,7 +15,8 @@ max_fits: 4    # new merge fits per step (the likeliest cheap merges first)
 # when the budget removed any: steps (0: none), the overlap penalty's weight and the
 # final truncation. The plain quadratic penalty (no offset, lambda 10), not the refinement
 # node's (conf/stage/refine_joint/lm.yaml): the budget ranks by IoU and keeps its
-# refinement only where that raises the IoU, and the offset gives IoU up for less overlap.
+# refinement only where it does not lower the IoU, and the offset gives IoU up for less
+# overlap.
 refine_iterations: 24
 overlap_weight: 10.0
 refine_tau_end: 1.0
