@@ -71,7 +71,8 @@ class GreedyBudget(Stage):
         with threadpool_limits(1):  # small repeated LM solves, as in the fill
             kept = reduce_to_budget([p.params() for p in prims], np.asarray(sdf), grid, cfg)
             refined = (refine_kept(kept, sdf, grid,
-                                   JointConfig(self.refine_iterations, self.overlap_weight,
+                                   JointConfig(iterations=self.refine_iterations,
+                                               overlap_weight=self.overlap_weight,
                                                tau_end=self.refine_tau_end))
                        if self.refine_iterations > 0 and len(kept) < len(prims) else None)
         refine = refined is not None

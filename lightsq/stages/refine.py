@@ -35,10 +35,9 @@ class JointRefine(Stage):
     overlap_offset: float = 0.0
 
     def config(self) -> JointConfig:
-        """The refinement's settings."""
-        return JointConfig(self.iterations, self.overlap_weight, self.tau_start, self.tau_end,
-                           self.band, self.max_move, self.structural_max_move,
-                           overlap_offset=self.overlap_offset)
+        """The refinement's settings: every field of the node, by name (each is one of
+        :class:`JointConfig`'s)."""
+        return JointConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
 
     def __call__(self, primitives, sdf, grid, merged_parts):
         cfg = self.config()
