@@ -13,6 +13,10 @@ defaults:
   - /stage/reference: default
   - /stage/evaluate: default
 
+stage:
+  block:
+    split_below: 0.0  # one per merged part, as in the table: never its pieces
+
 pipeline:
   name: one_per_hull
   nodes:

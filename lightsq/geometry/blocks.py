@@ -11,7 +11,7 @@ from . import superquadric as sq
 from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
-from .occupancy import each_inside
+from .occupancy import each_inside, union_inside
 
 
 def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: int = 8):
@@ -58,7 +58,8 @@ def _part_iou(labels: np.ndarray, label: int, n_part: int, state: SQState, grid:
 
 
 def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
-              min_voxels: int = 20, min_part_iou: float = 0.0, settle_ties: bool = False):
+              min_voxels: int = 20, min_part_iou: float = 0.0, settle_ties: bool = False,
+              pieces: np.ndarray | None = None, split_below: float = 0.0):
     """Fit one superquadric (K = 1) to each part on that part's own SDF.
 
     Parts are visited largest first; a part whose fit covers fewer than ``min_voxels`` of
@@ -67,35 +68,75 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     stand for a part the split left far from convex, and its moment start, which the fit
     only improves, is not tried instead. ``settle_ties`` is :func:`moment_init`'s.
 
+    ``pieces`` (the split's parts before merging, each inside one of ``labels``' parts)
+    undoes a merge one superquadric cannot follow: a merged part whose fit matches it
+    with a voxel IoU below ``split_below`` is fitted piece by piece instead, one
+    superquadric per piece (largest first, each on its own SDF), when together they match
+    it better. The merge scores continuity and convexity (§3.3.1), not whether one
+    primitive can stand for the result: a near-convex CAD body merged whole gets an
+    ellipsoid inside it, and the fill tiles the shell between that and the flat faces with
+    dozens of slivers.
+
     Returns
     -------
-    list of (shape, scale, rotation, translation) and the part label of each
+    list of (shape, scale, rotation, translation) and the part label of each (a piece's
+    primitive carries its merged part's label)
     """
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
     order = [int(ids[i]) for i in np.lexsort((ids, -counts))]
     canvas = np.full(grid.shape, 10.0 * grid.voxel, dtype=np.float32)
     found, owners = [], []
-    for label in order:
-        values, lo, hi = part_sdf(labels, sdf, grid, label)
-        sl = tuple(slice(a, b) for a, b in zip(lo, hi))
-        canvas[sl] = values
-        field = Field(canvas, grid)
-        pts = grid.centers(lo, hi)
-        flat = values.reshape(-1)
-        k = int(np.argmin(flat))
-        init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel, reach=np.inf,
-                           settle_ties=settle_ties)
-        state = fit_superquadric(field, init, cfg)
-        if not _covers(field, state, min_voxels):
-            state = init if _covers(field, init, min_voxels) else None
-        if state is not None and min_part_iou > 0 and _part_iou(
-                labels, label, int(counts[ids == label][0]), state, grid) < min_part_iou:
+    for label, n in zip(order, counts[np.searchsorted(ids, order)]):
+        state = _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties)
+        scored = min_part_iou > 0 or (pieces is not None and split_below > 0)
+        iou = _part_iou(labels, label, int(n), state, grid) if scored and state else 0.0
+        if min_part_iou > 0 and iou < min_part_iou:
             state = None
-        if state is not None:
-            found.append(state.params())
-            owners.append(label)
-        canvas[sl] = 10.0 * grid.voxel
+        states = [] if state is None else [state]
+        if pieces is not None and iou < split_below:
+            split = _fit_pieces(labels == label, pieces, sdf, grid, canvas, cfg, min_voxels,
+                                settle_ties)
+            if len(split) > 1 and _union_iou(labels == label, split, grid) > iou:
+                states = split
+        found += [s.params() for s in states]
+        owners += [label] * len(states)
     return found, owners
+
+
+def _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties):
+    """One superquadric fitted to part ``label`` on its own SDF (``canvas``: scratch, all
+    exterior on entry and exit), or None when it covers fewer than ``min_voxels``."""
+    values, lo, hi = part_sdf(labels, sdf, grid, label)
+    sl = tuple(slice(a, b) for a, b in zip(lo, hi))
+    canvas[sl] = values
+    field = Field(canvas, grid)
+    pts = grid.centers(lo, hi)
+    flat = values.reshape(-1)
+    k = int(np.argmin(flat))
+    init = moment_init(pts[flat < 0], pts[k], float(-flat[k]), grid.voxel, reach=np.inf,
+                       settle_ties=settle_ties)
+    state = fit_superquadric(field, init, cfg)
+    if not _covers(field, state, min_voxels):
+        state = init if _covers(field, init, min_voxels) else None
+    canvas[sl] = 10.0 * grid.voxel
+    return state
+
+
+def _fit_pieces(mask, pieces, sdf, grid, canvas, cfg, min_voxels, settle_ties):
+    """One superquadric per piece of ``pieces`` inside ``mask``, largest piece first."""
+    ids, counts = np.unique(pieces[mask & (pieces >= 0)], return_counts=True)
+    states = []
+    for i in np.lexsort((ids, -counts)):
+        state = _fit_part(pieces, int(ids[i]), sdf, grid, canvas, cfg, min_voxels, settle_ties)
+        if state is not None:
+            states.append(state)
+    return states
+
+
+def _union_iou(mask: np.ndarray, states, grid: Grid) -> float:
+    """Voxel IoU of the union of ``states`` and ``mask`` (on the grid)."""
+    union = union_inside((s.params() for s in states), grid)
+    return np.count_nonzero(union & mask) / max(np.count_nonzero(union | mask), 1)
 
 
 def regrow(block, sdf: np.ndarray, grid: Grid, cfg: FitConfig, min_voxels: int = 20):

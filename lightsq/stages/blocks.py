@@ -16,9 +16,11 @@ from . import keys
 
 @dataclass(frozen=True)
 class Block(Stage):
-    """Fit at most one superquadric (K = 1) to each part, on the part's own SDF."""
+    """Fit at most one superquadric (K = 1) to each part, on the part's own SDF; a merged
+    part that one superquadric matches worse than ``split_below`` (voxel IoU) is fitted
+    as the split's pieces instead (:func:`~lightsq.geometry.blocks.block_fit`)."""
 
-    inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID)
+    inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID, keys.PARTS)
     outputs = (keys.BLOCK_PRIMITIVES,)
     # 3: the fit settings as one FitConfig parameter (the same results); 4: the compiled
     # fitting loop, its damping floored
@@ -27,13 +29,14 @@ class Block(Stage):
     min_voxels: int = 20
     min_part_iou: float = 0.0
     settle_ties: bool = True
+    split_below: float = 0.5
     fit: FitConfig = field(default_factory=FitConfig)
 
-    def __call__(self, merged_parts, sdf, grid):
+    def __call__(self, merged_parts, sdf, grid, parts):
         with threadpool_limits(1):
             found, _ = block_fit(np.asarray(merged_parts), np.asarray(sdf), grid,
                                  self.fit, self.min_voxels, self.min_part_iou,
-                                 self.settle_ties)
+                                 self.settle_ties, np.asarray(parts), self.split_below)
         prims = tuple(Primitive.make(i, *p, stage="block", category="main")
                       for i, p in enumerate(found))
         return {keys.BLOCK_PRIMITIVES.name: prims}

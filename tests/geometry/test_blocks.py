@@ -85,3 +85,48 @@ def test_regrow_refits_each_block_against_all_the_others_carved():
     assert all(moved)
     for got, want in zip(params, current):
         assert all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(got, want))
+
+
+def _l_shape(grid):
+    """An L of two boxes: one merged part (label 0) whose pieces are the two boxes."""
+    P = grid.centers().reshape(grid.shape + (3,))
+    bar = np.max(np.abs(P - [0.0, -0.4, 0]) - [0.6, 0.15, 0.2], axis=-1)
+    post = np.max(np.abs(P - [-0.45, 0.2, 0]) - [0.15, 0.45, 0.2], axis=-1)
+    sdf = np.minimum(bar, post)
+    pieces = np.full(grid.shape, -1, np.int32)
+    pieces[post < 0] = 1
+    pieces[bar < 0] = 0
+    return np.where(sdf < 0, 0, -1).astype(np.int32), pieces, sdf
+
+
+def test_a_merged_part_one_superquadric_cannot_follow_is_fitted_piece_by_piece():
+    grid = Grid(48)
+    merged, pieces, sdf = _l_shape(grid)
+    cfg = Block().fit
+    one, owners = block_fit(merged, sdf, grid, cfg, pieces=pieces, split_below=0.0)
+    assert owners == [0]
+    split, owners = block_fit(merged, sdf, grid, cfg, pieces=pieces, split_below=0.9)
+    assert owners == [0, 0]  # both pieces' primitives belong to the merged part
+    inside = merged.reshape(-1) == 0
+    pts = grid.centers()
+
+    def iou(found):
+        cov = np.any([sq.inside(pts, *p) for p in found], axis=0)
+        return np.count_nonzero(cov & inside) / np.count_nonzero(cov | inside)
+
+    assert iou(split) > iou(one) + 0.1
+    for p, label in zip(split, (0, 1)):  # one per piece, the larger (the bar) first
+        cov = sq.inside(pts, *p)
+        assert np.count_nonzero(cov & (pieces.reshape(-1) == label)) > 0.8 * np.count_nonzero(cov)
+
+
+def test_a_merged_part_one_superquadric_stands_for_stays_whole():
+    # A box cut in two by the split and merged back: one superquadric matches it well, so
+    # the threshold leaves it whole.
+    grid = Grid(48)
+    P = grid.centers().reshape(grid.shape + (3,))
+    sdf = np.max(np.abs(P) - [0.6, 0.3, 0.25], axis=-1)
+    merged = np.where(sdf < 0, 0, -1).astype(np.int32)
+    pieces = np.where(sdf < 0, (P[..., 0] > 0).astype(np.int32), -1)
+    found, owners = block_fit(merged, sdf, grid, Block().fit, pieces=pieces, split_below=0.7)
+    assert owners == [0]
