@@ -69,8 +69,8 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     only improves, is not tried instead. ``settle_ties`` is :func:`moment_init`'s.
 
     ``pieces`` (the split's parts before merging, each inside one of ``labels``' parts)
-    undoes a merge one superquadric cannot follow: a merged part whose fit matches it
-    with a voxel IoU below ``split_below`` is fitted piece by piece instead, one
+    undoes a merge one superquadric cannot follow: a part of two or more pieces whose fit
+    matches it with a voxel IoU below ``split_below`` is fitted piece by piece instead, one
     superquadric per piece (largest first, each on its own SDF), when together they match
     it better. The merge scores continuity and convexity (§3.3.1), not whether one
     primitive can stand for the result: a near-convex CAD body merged whole gets an
@@ -85,15 +85,16 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
     order = [int(ids[i]) for i in np.lexsort((ids, -counts))]
     canvas = np.full(grid.shape, 10.0 * grid.voxel, dtype=np.float32)
+    splittable = _merged(labels, pieces) if pieces is not None and split_below > 0 else set()
     found, owners = [], []
     for label, n in zip(order, counts[np.searchsorted(ids, order)]):
         state = _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties)
-        scored = min_part_iou > 0 or (pieces is not None and split_below > 0)
+        scored = min_part_iou > 0 or label in splittable
         iou = _part_iou(labels, label, int(n), state, grid) if scored and state else 0.0
         if min_part_iou > 0 and iou < min_part_iou:
             state = None
         states = [] if state is None else [state]
-        if pieces is not None and iou < split_below:
+        if label in splittable and iou < split_below:
             split = _fit_pieces(labels == label, pieces, sdf, grid, canvas, cfg, min_voxels,
                                 settle_ties)
             if len(split) > 1 and _union_iou(labels == label, split, grid) > iou:
@@ -101,6 +102,15 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
         found += [s.params() for s in states]
         owners += [label] * len(states)
     return found, owners
+
+
+def _merged(labels: np.ndarray, pieces: np.ndarray) -> set[int]:
+    """The labels of ``labels``' parts that hold more than one piece of ``pieces``."""
+    both = (labels >= 0) & (pieces >= 0)
+    base = max(int(pieces.max()) + 1, 1)
+    pairs = np.unique(labels[both].astype(np.int64) * base + pieces[both])
+    owners, n = np.unique(pairs // base, return_counts=True)
+    return {int(label) for label in owners[n > 1]}
 
 
 def _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties):

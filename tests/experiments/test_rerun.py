@@ -5,7 +5,9 @@ import pytest
 from experiments import rerun
 
 # Pruning after the fill (not inside its loop): a threshold change then reruns prune onwards.
-FAST = ["stage.voxelize.resolution=64", "stage.fill.prune_in_loop=false"]
+# One block per merged part, so that the snowman has fill primitives to prune.
+FAST = ["stage.voxelize.resolution=64", "stage.fill.prune_in_loop=false",
+        "stage.block.split_below=0"]
 DROP = ["prune.t_offcut=50", "prune.t_connector=50", "prune.t_main=50"]
 
 

@@ -26,14 +26,16 @@ def _job(path, cache, *extra):
 
 # Pruning after the fill (the default prunes inside its loop, where the thresholds are the
 # fill's too): a threshold change reruns prune onwards only.
-POST_HOC = "stage.fill.prune_in_loop=false"
+# One block per merged part: split into its pieces, the snowman's merged part needs no
+# fill primitive, and these tests need some to prune.
+POST_HOC = "stage.fill.prune_in_loop=false", "stage.block.split_below=0"
 
 
 def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path):
     path = shape_file("snowman")
-    kept = _job(path, tmp_path, "stage/prune=none", POST_HOC)
+    kept = _job(path, tmp_path, "stage/prune=none", *POST_HOC)
     pruned = _job(path, tmp_path, "prune.t_offcut=50", "prune.t_connector=50",
-                  "prune.t_main=50", POST_HOC)
+                  "prune.t_main=50", *POST_HOC)
     every = kept.abstraction.primitives
     structural = [p for p in every if p.stage in ("block", "regrow")]
     assert len(every) > len(structural)  # the fill added some
@@ -47,13 +49,13 @@ def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path
 
 def test_a_threshold_that_keeps_the_same_primitives_reruns_prune_alone(shape_file, tmp_path):
     path = shape_file("snowman")
-    base = _job(path, tmp_path, POST_HOC)
-    nudged = _job(path, tmp_path, "prune.t_offcut=2.500001", POST_HOC)
+    base = _job(path, tmp_path, *POST_HOC)
+    nudged = _job(path, tmp_path, "prune.t_offcut=2.500001", *POST_HOC)
     ran = set(nudged.metrics["seconds"]) - set(nudged.metrics["cache_hits"])
     assert ran == {"prune"}                        # multiscale, export, evaluate: cached
     assert nudged.metrics["N"] == base.metrics["N"] and nudged.metrics["iou"] == base.metrics["iou"]
     moved = _job(path, tmp_path, "prune.t_offcut=50", "prune.t_connector=50",
-                 "prune.t_main=50", POST_HOC)
+                 "prune.t_main=50", *POST_HOC)
     assert {"prune", "refine_joint", "multiscale", "export", "evaluate"} <= (
         set(moved.metrics["seconds"]) - set(moved.metrics["cache_hits"]))
     assert moved.metrics["N"] < base.metrics["N"]
