@@ -60,7 +60,8 @@ def _part_iou(labels: np.ndarray, label: int, n_part: int, state: SQState, grid:
 def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
               min_voxels: int = 20, min_part_iou: float = 0.0, settle_ties: bool = False,
               pieces: np.ndarray | None = None, split_below: float = 0.0):
-    """Fit one superquadric (K = 1) to each part on that part's own SDF.
+    """Fit one superquadric (K = 1) to each part on that part's own SDF, or one to each of
+    its pieces (``split_below``).
 
     Parts are visited largest first; a part whose fit covers fewer than ``min_voxels`` of
     its voxels, or matches the part with a voxel IoU below ``min_part_iou``, gets no
@@ -71,8 +72,9 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     ``pieces`` (the split's parts before merging, each inside one of ``labels``' parts)
     undoes a merge one superquadric cannot follow: a part of two or more pieces whose fit
     matches it with a voxel IoU below ``split_below`` is fitted piece by piece instead, one
-    superquadric per piece (largest first, each on its own SDF), when together they match
-    it better. The merge scores continuity and convexity (§3.3.1), not whether one
+    superquadric per piece (largest first, each on its own SDF, each held to
+    ``min_voxels`` but not to ``min_part_iou``), when together they match it better (a
+    part ``min_part_iou`` turned down included). The merge scores continuity and convexity (§3.3.1), not whether one
     primitive can stand for the result: a near-convex CAD body merged whole gets an
     ellipsoid inside it, and the fill tiles the shell between that and the flat faces with
     dozens of slivers.
@@ -83,21 +85,22 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     primitive carries its merged part's label)
     """
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
-    order = [int(ids[i]) for i in np.lexsort((ids, -counts))]
+    order = np.lexsort((ids, -counts))
     canvas = np.full(grid.shape, 10.0 * grid.voxel, dtype=np.float32)
     splittable = _merged(labels, pieces) if pieces is not None and split_below > 0 else set()
     found, owners = [], []
-    for label, n in zip(order, counts[np.searchsorted(ids, order)]):
+    for label, n in zip(ids[order].tolist(), counts[order].tolist()):
         state = _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties)
-        scored = min_part_iou > 0 or label in splittable
-        iou = _part_iou(labels, label, int(n), state, grid) if scored and state else 0.0
+        iou = None  # scored only where a rule reads it
+        if min_part_iou > 0 or label in splittable:
+            iou = 0.0 if state is None else _part_iou(labels, label, n, state, grid)
         if min_part_iou > 0 and iou < min_part_iou:
             state = None
         states = [] if state is None else [state]
         if label in splittable and iou < split_below:
-            split = _fit_pieces(labels == label, pieces, sdf, grid, canvas, cfg, min_voxels,
-                                settle_ties)
-            if len(split) > 1 and _union_iou(labels == label, split, grid) > iou:
+            mask = labels == label
+            split = _fit_pieces(mask, pieces, sdf, grid, canvas, cfg, min_voxels, settle_ties)
+            if len(split) > 1 and _union_iou(mask, split, grid) > iou:
                 states = split
         found += [s.params() for s in states]
         owners += [label] * len(states)

@@ -16,9 +16,10 @@ from . import keys
 
 @dataclass(frozen=True)
 class Block(Stage):
-    """Fit at most one superquadric (K = 1) to each part, on the part's own SDF; a merged
-    part that one superquadric matches worse than ``split_below`` (voxel IoU) is fitted
-    as the split's pieces instead (:func:`~lightsq.geometry.blocks.block_fit`)."""
+    """Fit at most one superquadric (K = 1) to each merged part, on the part's own SDF; or,
+    where a part of two or more pieces is matched worse than ``split_below`` (voxel IoU)
+    and its pieces' fits together match it better, one to each of the convex split's
+    pieces (:func:`~lightsq.geometry.blocks.block_fit`)."""
 
     inputs = (keys.MERGED_PARTS, keys.SDF, keys.GRID, keys.PARTS)
     outputs = (keys.BLOCK_PRIMITIVES,)

@@ -128,5 +128,5 @@ def test_a_merged_part_one_superquadric_stands_for_stays_whole():
     sdf = np.max(np.abs(P) - [0.6, 0.3, 0.25], axis=-1)
     merged = np.where(sdf < 0, 0, -1).astype(np.int32)
     pieces = np.where(sdf < 0, (P[..., 0] > 0).astype(np.int32), -1)
-    found, owners = block_fit(merged, sdf, grid, Block().fit, pieces=pieces, split_below=0.7)
+    _, owners = block_fit(merged, sdf, grid, Block().fit, pieces=pieces, split_below=0.7)
     assert owners == [0]

@@ -25,10 +25,10 @@ def _job(path, cache, *extra):
 
 
 # Pruning after the fill (the default prunes inside its loop, where the thresholds are the
-# fill's too): a threshold change reruns prune onwards only.
-# One block per merged part: split into its pieces, the snowman's merged part needs no
-# fill primitive, and these tests need some to prune.
-POST_HOC = "stage.fill.prune_in_loop=false", "stage.block.split_below=0"
+# fill's too): a threshold change reruns prune onwards only. One block per merged part:
+# split into its pieces, the snowman's merged part needs no fill primitive, and these
+# tests need some to prune.
+POST_HOC = ("stage.fill.prune_in_loop=false", "stage.block.split_below=0")
 
 
 def test_prune_none_keeps_everything_and_thresholds_discard(shape_file, tmp_path):

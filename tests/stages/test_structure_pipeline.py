@@ -34,6 +34,17 @@ def test_lightsq_primitives_align_with_known_parts(name, resolution, shape_file,
     assert mine["pure_share"] >= results["carve"]["pure_share"]
 
 
+def test_a_merged_part_one_block_cannot_follow_is_fitted_as_its_pieces(shape_file, tmp_path):
+    # At 64^3 the merge joins the snowman's spheres into one part; its one block is a
+    # spindle through the stack, and the fill tiles the rest with slivers.
+    path = shape_file("snowman")
+    whole = _job(path, "lightsq", tmp_path / "cache", "stage.block.split_below=0")
+    split = _job(path, "lightsq", tmp_path / "cache")
+    assert {p.stage for p in split.abstraction.primitives} <= {"block", "regrow"}
+    assert split.metrics["N"] <= 4 < whole.metrics["N"]
+    assert split.metrics["iou"] > whole.metrics["iou"] + 0.02
+
+
 def test_moving_structural_primitives_a_voxel_raises_the_iou_and_keeps_the_parts(shape_file,
                                                                                    tmp_path):
     path = shape_file("snowman", resolution=96)
