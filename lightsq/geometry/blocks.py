@@ -11,7 +11,7 @@ from . import superquadric as sq
 from .carve import carve_box, carve_into
 from .fit import Field, FitConfig, SQState, box_of, fit_superquadric, moment_init
 from .grid import Grid
-from .occupancy import each_inside, union_inside
+from .occupancy import union_inside
 
 
 def part_sdf(labels: np.ndarray, sdf: np.ndarray, grid: Grid, label: int, pad: int = 8):
@@ -47,14 +47,11 @@ def _covers(field: Field, state: SQState, min_voxels: int) -> bool:
     return int(np.count_nonzero(cov & (vals < 0))) >= min_voxels
 
 
-def _part_iou(labels: np.ndarray, label: int, n_part: int, state: SQState, grid: Grid) -> float:
-    """Voxel IoU of a superquadric and the part ``label`` (``n_part`` voxels), on the grid
+def _part_iou(part: np.ndarray, states, grid: Grid) -> float:
+    """Voxel IoU of the union of ``states`` (none: 0) and the mask ``part``, on the grid
     (volume off the grid does not count)."""
-    both = inside = 0
-    for sl, mask in each_inside([state.params()], grid):
-        both += int(np.count_nonzero(mask & (labels[sl] == label)))
-        inside += int(np.count_nonzero(mask))
-    return both / (inside + n_part - both)
+    union = union_inside((s.params() for s in states), grid)
+    return np.count_nonzero(union & part) / max(np.count_nonzero(union | part), 1)
 
 
 def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
@@ -74,40 +71,39 @@ def block_fit(labels: np.ndarray, sdf: np.ndarray, grid: Grid, cfg: FitConfig,
     matches it with a voxel IoU below ``split_below`` is fitted piece by piece instead, one
     superquadric per piece (largest first, each on its own SDF, each held to
     ``min_voxels`` but not to ``min_part_iou``), when together they match it better (a
-    part ``min_part_iou`` turned down included). The merge scores continuity and convexity (§3.3.1), not whether one
-    primitive can stand for the result: a near-convex CAD body merged whole gets an
-    ellipsoid inside it, and the fill tiles the shell between that and the flat faces with
-    dozens of slivers.
+    part ``min_part_iou`` turned down included). The merge scores continuity and convexity
+    (§3.3.1), not whether one primitive can stand for the result: a near-convex CAD body
+    merged whole gets an ellipsoid inside it, and the fill tiles the shell between that and
+    the flat faces with dozens of slivers.
 
     Returns
     -------
     list of (shape, scale, rotation, translation) and the part label of each (a piece's
     primitive carries its merged part's label)
     """
-    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
-    order = np.lexsort((ids, -counts))
     canvas = np.full(grid.shape, 10.0 * grid.voxel, dtype=np.float32)
-    splittable = _merged(labels, pieces) if pieces is not None and split_below > 0 else set()
+    splittable = (_multi_piece(labels, pieces) if pieces is not None and split_below > 0
+                  else set())
     found, owners = [], []
-    for label, n in zip(ids[order].tolist(), counts[order].tolist()):
+    for label in _largest_first(labels):
         state = _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties)
-        iou = None  # scored only where a rule reads it
-        if min_part_iou > 0 or label in splittable:
-            iou = 0.0 if state is None else _part_iou(labels, label, n, state, grid)
-        if min_part_iou > 0 and iou < min_part_iou:
-            state = None
         states = [] if state is None else [state]
-        if label in splittable and iou < split_below:
-            mask = labels == label
-            split = _fit_pieces(mask, pieces, sdf, grid, canvas, cfg, min_voxels, settle_ties)
-            if len(split) > 1 and _union_iou(mask, split, grid) > iou:
-                states = split
+        if min_part_iou > 0 or label in splittable:  # scored only where a rule reads it
+            part = labels == label
+            iou = _part_iou(part, states, grid)
+            if iou < min_part_iou:
+                states = []
+            if label in splittable and iou < split_below:
+                split = _fit_pieces(part, pieces, sdf, grid, canvas, cfg, min_voxels,
+                                    settle_ties)
+                if len(split) > 1 and _part_iou(part, split, grid) > iou:
+                    states = split
         found += [s.params() for s in states]
         owners += [label] * len(states)
     return found, owners
 
 
-def _merged(labels: np.ndarray, pieces: np.ndarray) -> set[int]:
+def _multi_piece(labels: np.ndarray, pieces: np.ndarray) -> set[int]:
     """The labels of ``labels``' parts that hold more than one piece of ``pieces``."""
     both = (labels >= 0) & (pieces >= 0)
     base = max(int(pieces.max()) + 1, 1)
@@ -137,19 +133,15 @@ def _fit_part(labels, label, sdf, grid, canvas, cfg, min_voxels, settle_ties):
 
 def _fit_pieces(mask, pieces, sdf, grid, canvas, cfg, min_voxels, settle_ties):
     """One superquadric per piece of ``pieces`` inside ``mask``, largest piece first."""
-    ids, counts = np.unique(pieces[mask & (pieces >= 0)], return_counts=True)
-    states = []
-    for i in np.lexsort((ids, -counts)):
-        state = _fit_part(pieces, int(ids[i]), sdf, grid, canvas, cfg, min_voxels, settle_ties)
-        if state is not None:
-            states.append(state)
-    return states
+    states = (_fit_part(pieces, piece, sdf, grid, canvas, cfg, min_voxels, settle_ties)
+              for piece in _largest_first(pieces[mask]))
+    return [s for s in states if s is not None]
 
 
-def _union_iou(mask: np.ndarray, states, grid: Grid) -> float:
-    """Voxel IoU of the union of ``states`` and ``mask`` (on the grid)."""
-    union = union_inside((s.params() for s in states), grid)
-    return np.count_nonzero(union & mask) / max(np.count_nonzero(union | mask), 1)
+def _largest_first(labels: np.ndarray) -> list[int]:
+    """The labels (>= 0) in ``labels``, most voxels first (ties: the smaller label)."""
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    return ids[np.lexsort((ids, -counts))].tolist()
 
 
 def regrow(block, sdf: np.ndarray, grid: Grid, cfg: FitConfig, min_voxels: int = 20):

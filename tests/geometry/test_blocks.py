@@ -117,7 +117,8 @@ def test_a_merged_part_one_superquadric_cannot_follow_is_fitted_piece_by_piece()
     assert iou(split) > iou(one) + 0.1
     for p, label in zip(split, (0, 1)):  # one per piece, the larger (the bar) first
         cov = sq.inside(pts, *p)
-        assert np.count_nonzero(cov & (pieces.reshape(-1) == label)) > 0.8 * np.count_nonzero(cov)
+        in_piece = np.count_nonzero(cov & (pieces.reshape(-1) == label))
+        assert in_piece > 0.8 * np.count_nonzero(cov)
 
 
 def test_a_merged_part_one_superquadric_stands_for_stays_whole():
